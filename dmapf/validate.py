@@ -4,26 +4,52 @@
 :class:`~dmapf.instance.Instance` and returns human-readable violations,
 e.g. ``agent 1: jump from (0,0) to (2,0) at t=3``.  A step "at t" is the
 move from ``t-1`` to ``t``.  The order of the violations is deterministic:
-problems of the result as a whole, then each agent's own problems (agents in
-order), then conflicts by time.
+problems of the result as a whole (its facts, status, events and metrics),
+then each agent's own problems (agents in order), then conflicts by time.
 
-Only a ``solved`` result must be complete (every agent covering its presence
-interval and reaching its goal); for any other status, and for agents listed
-as ``unreachable``, only the steps that are there are checked.
+The validator is the project's arbiter, so it reads the README's *Result
+contract* strictly:
+
+- a result read from a file holds only the contract's facts, each well
+  formed, one vertex per agent and time, one status, one value per metric
+  and meta key (repeating the very same fact is harmless: facts are a set);
+- ``status/1`` is ``solved``, ``unsolved`` or ``interrupted``; a solved
+  result names no agent ``unplaced``/``unreachable`` and reports no event
+  that was not solved; an unsolved one names at least one such agent;
+- every agent of the instance is exactly one of: planned (its plan covers its
+  presence interval and reaches its goal, whatever the status), ``unplaced``
+  (no plan) or ``unreachable`` (a plan from its join time up to an event
+  time, where it stood when its goal became unreachable; never complete);
+- ``changed/1``, ``event_result/4`` and the countable metrics (``agents``,
+  ``changed``, ``unplaced``, ``moves``, ``soc``, ``makespan``, ``soc_lb <=
+  soc``, ``changed = rerouted + delayed``) agree with the plans.
 """
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+import tempfile
+from collections import Counter
 from dataclasses import dataclass
-from typing import Dict, Iterable, List, Optional, Sequence, Tuple
+from typing import Callable, Dict, Iterable, List, Optional, Sequence, Set, Tuple
+
+from clingo.symbol import Function, Number, Symbol, SymbolType
 
 from .checks import (HORIZONS, ON_GOAL, Conflict, GoalTimeline, Plan, check, check_options, conflicts, path_conflicts,
                      current_goal, extend, goal_timeline, horizon_end)
 from .instance import EXIT_INVALID, Agent, InputError, Instance, Vertex, load
-from .result import Result, read
+from .result import Result, ResultSyntaxError, decode, read
 
 SOLVED = "solved"
+#: the values of ``status/1`` (and of an ``event_result/4`` status)
+STATUSES = ("solved", "unsolved", "interrupted")
+#: the predicates of the result contract, with their arities
+SIGNATURES: Dict[str, int] = {"plan": 3, "status": 1, "changed": 1, "unplaced": 1, "unreachable": 1,
+                              "event_result": 4, "metric": 2, "meta": 2}
+NO_STATUS = "the result has no status/1 fact"
+#: the first word of every invalid-input line on stderr
+PROG = "dmapf-validate"
 
 
 @dataclass(frozen=True)
@@ -51,18 +77,29 @@ def validate(inst: Instance, res: Result, *, on_goal: str = "stay", horizon: str
     ``inst`` is assumed to pass :func:`dmapf.checks.check`.  With
     ``check_prefix``, plans must keep the executed prefix of existing paths
     (see :func:`frozen_until`) and ``res.changed`` must list exactly the
-    agents whose plan differs from their existing path.
+    agents whose plan differs from their existing path.  The facts of a
+    result read from a file (``res.facts``) are checked one by one too.
     """
     check_options(on_goal, horizon)
     if inst.makespan is None:
         raise InputError("no makespan/1 fact")
     rules = _Rules(on_goal, horizon, check_prefix)
-    problems = _result_problems(inst, res)
+    problems = _result_problems(inst, res, rules)
     frozen = frozen_until(inst)
     for agent in inst.agents:
         problems.extend(f"agent {agent}: {p}" for p in _agent_problems(inst, res, agent, rules, frozen))
     problems.extend(_describe(c) for c in conflicts(res.plans))
     return problems
+
+
+def event_times(inst: Instance) -> Set[int]:
+    """The times an ``event_result/4`` may report: 0 and every event fact's time."""
+    times = {0}
+    times.update(inst.joins.values())
+    times.update(inst.leaves.values())
+    times.update(t for _v, t in inst.blocks)
+    times.update(t for _a, _v, t in inst.retargets)
+    return times
 
 
 def frozen_until(inst: Instance) -> Dict[Agent, int]:
@@ -98,13 +135,167 @@ def check_frozen(before: Plan, after: Plan, upto: int) -> List[str]:
 
 # -- the result as a whole ----------------------------------------------------
 
-def _result_problems(inst: Instance, res: Result) -> List[str]:
-    """A missing status, and agents the instance does not know."""
-    problems = [] if res.status else ["the result has no status/1 fact"]
+def _result_problems(inst: Instance, res: Result, rules: _Rules) -> List[str]:
+    """The facts one by one, the status, agents the instance does not know, events, metrics."""
+    problems = _fact_problems(res.facts) + _status_problems(res)
     known = set(inst.agents)
     named = set(res.plans) | set(res.changed) | set(res.unplaced) | set(res.unreachable)
     problems.extend(f"agent {agent}: not an agent of the instance" for agent in sorted(named - known))
+    return problems + _event_problems(inst, res) + _metric_problems(inst, res, rules)
+
+
+def _is_int(sym: Symbol) -> bool:
+    """Whether ``sym`` is an integer."""
+    return sym.type == SymbolType.Number
+
+
+def _is_name(sym: Symbol) -> bool:
+    """Whether ``sym`` is a constant such as ``solved``."""
+    return sym.type == SymbolType.Function and sym.positive and bool(sym.name) and not sym.arguments
+
+
+def _shape_problem(fact: Symbol) -> Optional[str]:
+    """Why a contract fact is malformed (an argument of the wrong type), or ``None``."""
+    args = fact.arguments
+    if fact.name == "plan" and not _is_int(args[1]):
+        return f"the time {args[1]} is not an integer"
+    if fact.name == "status" and not _is_name(args[0]):
+        return f"the status {args[0]} is not one of {', '.join(STATUSES)}"
+    if fact.name in ("metric", "meta") and not _is_name(args[0]):
+        return f"the name {args[0]} is not a constant"
+    if fact.name == "metric" and not _is_int(args[1]):
+        return f"the value {args[1]} is not an integer"
+    if fact.name == "meta" and args[1].type != SymbolType.String:
+        return f"the value {args[1]} is not a string"
+    if fact.name == "event_result":
+        for index, what in ((0, "time"), (2, "number of changed agents"), (3, "time in ms")):
+            if not _is_int(args[index]):
+                return f"the {what} {args[index]} is not an integer"
+        if not _is_name(args[1]):
+            return f"the status {args[1]} is not one of {', '.join(STATUSES)}"
+    return None
+
+
+#: for facts that must be unique per key: the key, and what a second one is
+_UNIQUE: Dict[str, Tuple[Callable[[Sequence[Symbol]], object], Callable[[Sequence[Symbol]], str]]] = {
+    "plan": (lambda a: (a[0], a[1]), lambda a: f"agent {a[0]} is on two vertices at t={a[1]}"),
+    "status": (lambda a: (), lambda a: "a second status/1 fact"),
+    "metric": (lambda a: a[0], lambda a: f"a second value of metric {a[0]}"),
+    "meta": (lambda a: a[0], lambda a: f"a second value of meta {a[0]}"),
+}
+
+
+def _fact_problems(facts: Sequence[Symbol]) -> List[str]:
+    """Facts outside the contract, malformed facts, and two values for one key.
+
+    ``facts`` are a result file's facts, each once (empty for a result built in code).
+    """
+    problems: List[str] = []
+    first: Dict[Tuple[str, object], Symbol] = {}
+    contract = ", ".join(f"{name}/{arity}" for name, arity in SIGNATURES.items())
+    for fact in facts:
+        if fact.type != SymbolType.Function or not fact.positive or SIGNATURES.get(fact.name) != len(fact.arguments):
+            problems.append(f"{fact}: not a fact of the result contract ({contract})")
+            continue
+        shape = _shape_problem(fact)
+        if shape:
+            problems.append(f"{fact}: {shape}")
+            continue
+        if fact.name in _UNIQUE:
+            key_of, second = _UNIQUE[fact.name]
+            key = (fact.name, key_of(fact.arguments))
+            if key in first:
+                problems.append(f"{fact}: {second(fact.arguments)} ({first[key]} too)")
+            else:
+                first[key] = fact
     return problems
+
+
+def _status_problems(res: Result) -> List[str]:
+    """A missing or unknown status; a solved result naming failures, an unsolved one naming none."""
+    if res.facts and not any(f.match("status", 1) for f in res.facts):
+        return [NO_STATUS]
+    if not res.status:
+        return [] if res.facts else [NO_STATUS]  # a malformed status fact is named already
+    if res.status not in STATUSES:
+        return [f"status({res.status}): the status is not one of {', '.join(STATUSES)}"]
+    if res.status == "unsolved" and not res.unplaced and not res.unreachable:
+        return ["status(unsolved), but no agent is named unplaced/1 or unreachable/1"]
+    return []
+
+
+def _event_problems(inst: Instance, res: Result) -> List[str]:
+    """``event_result/4``: at event times, once each, with sound values and statuses."""
+    problems = []
+    times = event_times(inst)
+    counts = Counter(t for t, _st, _ch, _ms in res.events)
+    for t, status, changed, ms in res.events:
+        fact = Function("event_result", [Number(t), Function(status), Number(changed), Number(ms)])
+        if t not in times:
+            problems.append(f"{fact}: t={t} is not an event time of the instance")
+        if status not in STATUSES:
+            problems.append(f"{fact}: the status {status} is not one of {', '.join(STATUSES)}")
+        elif status != SOLVED and res.status == SOLVED:
+            problems.append(f"{fact}: the event was {status}, but the result has status(solved)")
+        if changed < 0 or ms < 0:
+            problems.append(f"{fact}: a negative count")
+        if counts[t] > 1:
+            problems.append(f"{fact}: {counts[t]} event_result/4 facts for t={t}")
+    return problems
+
+
+def _metric_problems(inst: Instance, res: Result, rules: _Rules) -> List[str]:
+    """Negative metrics, and the countable ones that disagree with the facts."""
+    metrics = res.metrics
+    problems = [f"metric({name},{value}): a negative value" for name, value in sorted(metrics.items()) if value < 0]
+    counted = _counted_metrics(inst, res, rules)
+    for name in ("agents", "changed", "unplaced", "moves", "soc", "makespan"):
+        if name in metrics and metrics[name] != counted[name]:
+            problems.append(f"metric({name},{metrics[name]}): the result has {counted[name]}")
+    if "soc" in metrics and metrics.get("soc_lb", 0) > metrics["soc"]:
+        problems.append(f"metric(soc_lb,{metrics['soc_lb']}): above metric(soc,{metrics['soc']})")
+    if all(name in metrics for name in ("changed", "rerouted", "delayed")) \
+            and metrics["changed"] != metrics["rerouted"] + metrics["delayed"]:
+        problems.append(f"metric(changed,{metrics['changed']}): not metric(rerouted,{metrics['rerouted']}) "
+                        f"+ metric(delayed,{metrics['delayed']})")
+    return problems
+
+
+def _counted_metrics(inst: Instance, res: Result, rules: _Rules) -> Dict[str, int]:
+    """``agents changed unplaced moves soc makespan`` as the README defines them, from the facts.
+
+    The cost of an agent is its last arrival at its goal (the goal in force at
+    its last step) minus its join time, for every agent that neither leaves
+    nor is unreachable and whose plan ends at its goal.
+    """
+    soc = span = moves = 0
+    for agent in inst.agents:
+        plan = res.plans.get(agent, {})
+        times = sorted(plan)
+        moves += sum(1 for t in times[1:] if plan.get(t - 1, plan[t]) != plan[t])
+        if not times or agent in inst.leaves or agent in res.unreachable:
+            continue
+        arrival = _last_arrival(plan, times, goal_timeline(inst, agent), rules.on_goal)
+        if arrival is not None:
+            soc += arrival - inst.join_time(agent)
+            span = max(span, arrival)
+    return {"agents": len(inst.agents), "changed": len(res.changed), "unplaced": len(set(res.unplaced)),
+            "moves": moves, "soc": soc, "makespan": span}
+
+
+def _last_arrival(plan: Plan, times: List[int], goals: GoalTimeline, on_goal: str) -> Optional[int]:
+    """The first time from which ``plan`` stays at its final goal; under vanish its last time."""
+    fact = current_goal(goals, times[-1])
+    if fact is None or plan[times[-1]] != fact.arguments[1]:
+        return None
+    if on_goal == "vanish":
+        return times[-1]
+    arrival = times[-1]
+    for t in reversed(times):
+        if plan[t] != fact.arguments[1]:
+            break
+        arrival = t
+    return arrival
 
 
 def _describe(conflict: Conflict) -> str:
@@ -122,22 +313,63 @@ def _agent_problems(inst: Instance, res: Result, agent: Agent, rules: _Rules,
                     frozen: Dict[Agent, int]) -> List[str]:
     """The violations of one agent's plan (without the agent prefix)."""
     plan = res.plans.get(agent, {})
+    problems = _naming_problems(inst, res, agent, plan)
     if agent in res.unplaced:
-        return ["unplaced but has a plan"] if plan else []
-    complete = res.status == SOLVED and agent not in res.unreachable
+        return problems
+    complete = agent not in res.unreachable
     if not plan:
-        return ["no plan"] if complete else []
+        return problems + (["no plan, and not named unplaced/1 or unreachable/1"] if complete else [])
     goals = goal_timeline(inst, agent)
     span = _span(inst, agent, plan, goals, rules)
-    problems = (_vertex_problems(inst, plan) + _step_problems(inst, plan) + _block_problems(inst, plan)
-                + _makespan_problems(plan, span) + _start_problems(inst, agent, plan, span))
+    problems += (_vertex_problems(inst, plan) + _step_problems(inst, plan) + _block_problems(inst, plan)
+                 + _makespan_problems(plan, span) + _start_problems(inst, agent, plan, span))
     if complete:
         problems += _coverage_problems(plan, span) + _goal_problems(inst, agent, plan, goals, span)
+    else:
+        problems += _unreachable_problems(inst, agent, plan, goals, span)
     if rules.check_prefix and agent in inst.paths:
-        upto = min(frozen[agent], span.end if complete else max(plan))
+        upto = min(frozen[agent], max(plan), span.limit)
         problems += check_frozen(inst.paths[agent], plan, upto)
         if complete:
             problems += _changed_problems(inst.paths[agent], plan, span, agent in res.changed)
+    return problems
+
+
+def _naming_problems(inst: Instance, res: Result, agent: Agent, plan: Plan) -> List[str]:
+    """``unplaced/1``, ``unreachable/1`` and ``changed/1`` against the status and the plan."""
+    problems = []
+    unplaced, unreachable = agent in res.unplaced, agent in res.unreachable
+    for named, what in ((unplaced, "unplaced"), (unreachable, "unreachable")):
+        if named and res.status == SOLVED:
+            problems.append(f"{what}/1 is given, but the result has status(solved)")
+    if unplaced and unreachable:
+        problems.append("both unplaced/1 and unreachable/1 are given")
+    if unplaced and plan:
+        problems.append("unplaced but has a plan")
+    if agent in res.changed and not plan and agent not in inst.paths:
+        problems.append("changed/1 is given, but it has neither a plan nor an existing path")
+    return problems
+
+
+def _unreachable_problems(inst: Instance, agent: Agent, plan: Plan, goals: GoalTimeline, span: _Span) -> List[str]:
+    """An unreachable agent's plan: from its join time, without gaps, up to an event time, never complete.
+
+    It stops where it stood when its goal became unreachable, so it need not
+    reach its goal; a plan that covers the presence interval and meets the
+    goal is complete, and the agent is not unreachable.
+    """
+    last = max(plan)
+    extra = [t for t in plan if t < span.join or t > span.end]
+    missing = [t for t in range(span.join, min(last, span.end) + 1) if t not in plan]
+    problems = ([f"extra {steps} outside its interval t={span.join}..{span.end}" for steps in _steps(extra)]
+                + [f"missing {steps} (an unreachable agent's plan has no gaps)" for steps in _steps(missing)])
+    if problems:
+        return problems
+    if last not in event_times(inst):
+        problems.append(f"unreachable, but its plan ends at t={last}, which is no event time "
+                        f"(it stops where it stood when its goal became unreachable)")
+    if last == span.end and not _goal_problems(inst, agent, plan, goals, span):
+        problems.append(f"unreachable, but its plan covers t={span.join}..{span.end} and meets its goal")
     return problems
 
 
@@ -268,11 +500,59 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _read_result(path: str) -> Result:
-    """Read a result file, as :class:`InputError` if it cannot be read."""
+    """Read a result file, as :class:`InputError` if it cannot be read or is no facts file."""
     try:
         return read(path)
-    except (OSError, RuntimeError) as err:
-        raise InputError(f"cannot read result file {path}: {err}") from None
+    except OSError as err:
+        raise InputError(f"cannot read result file {path}: {err.strerror or err}") from None
+    except ResultSyntaxError as err:
+        raise InputError(str(err)) from None
+
+
+def _read_bytes(path: str) -> bytes:
+    """The bytes of an instance file, read once; strict UTF-8 without a BOM."""
+    try:
+        with open(path, "rb") as handle:
+            data = handle.read()
+    except OSError as err:
+        raise InputError(f"cannot read instance file {path}: {err.strerror or err}") from None
+    try:
+        decode(data, path)
+    except ResultSyntaxError as err:
+        raise InputError(str(err)) from None
+    return data
+
+
+def _load_instance(paths: Sequence[str], on_goal: str, horizon: str) -> Instance:
+    """Load and check the instance files (see :func:`main`).
+
+    Each file is read once and must be UTF-8 without a byte order mark.  A
+    file that is not a regular file (a pipe, ``/dev/stdin``) is loaded from a
+    temporary copy of those bytes, so that the loader's several passes see the
+    same input; messages name the file as given.
+    """
+    with tempfile.TemporaryDirectory(prefix="dmapf-validate-") as tmp:
+        names: List[str] = []
+        copies: Dict[str, str] = {}
+        for index, path in enumerate(paths):
+            data = _read_bytes(path)
+            if os.path.isfile(path):
+                names.append(path)
+                continue
+            copy = os.path.join(tmp, f"{index}-{os.path.basename(path) or 'input'}")
+            with open(copy, "wb") as out:
+                out.write(data)
+            names.append(copy)
+            copies[copy] = path
+        try:
+            inst = load(names)
+            check(inst, on_goal=on_goal, horizon=horizon, repair=True)
+        except InputError as err:
+            text = str(err)
+            for copy, path in copies.items():
+                text = text.replace(copy, path)
+            raise InputError(text) from None
+    return inst
 
 
 def _summary(res: Result) -> str:
@@ -286,19 +566,19 @@ def main(argv: Optional[Sequence[str]] = None) -> None:
     """Entry point of ``dmapf-validate``.
 
     The instance must pass :func:`dmapf.checks.check` (with ``repair``, as
-    the solver may have repaired conflicting paths); a result file that cannot
-    be read counts as invalid input too.
+    the solver may have repaired conflicting paths); a file that cannot be
+    read, is not UTF-8 (or starts with a byte order mark), or a result file
+    that is not ground facts, is invalid input: one line on stderr, exit 65.
     """
     parser = _parser()
     args = parser.parse_args(argv)
     if len(args.files) < 2:
         parser.error("need at least one instance file and a result file")
     try:
-        inst = load(args.files[:-1])
-        check(inst, on_goal=args.on_goal, horizon=args.horizon, repair=True)
+        inst = _load_instance(args.files[:-1], args.on_goal, args.horizon)
         res = _read_result(args.files[-1])
     except InputError as err:
-        print(f"dmapf: invalid input: {err}", file=sys.stderr)
+        print(f"{PROG}: invalid input: {_one_line(str(err))}", file=sys.stderr)
         sys.exit(EXIT_INVALID)
     problems = validate(inst, res, on_goal=args.on_goal, horizon=args.horizon)
     try:
@@ -306,6 +586,11 @@ def main(argv: Optional[Sequence[str]] = None) -> None:
     except BrokenPipeError:  # e.g. piped into head: the verdict is the exit code
         sys.stdout = None  # type: ignore[assignment]
     sys.exit(1 if problems else 0)
+
+
+def _one_line(text: str) -> str:
+    """``text`` with line breaks shown as spaces (an error is one line)."""
+    return " ".join(text.split("\n"))
 
 
 if __name__ == "__main__":

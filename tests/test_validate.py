@@ -111,17 +111,19 @@ def test_blocked_vertex_usable_up_to_block_time(tmp_path: Path) -> None:
 
 def test_unplaced_agent_without_plan(tmp_path: Path) -> None:
     inst = instance(tmp_path, BASE)
-    assert validate(inst, result({1: plan(GOOD1)}, unplaced=[Number(2)])) == []
+    assert validate(inst, result({1: plan(GOOD1)}, unplaced=[Number(2)], status="unsolved")) == []
 
 
 def test_unreachable_agent_may_have_a_partial_plan(tmp_path: Path) -> None:
-    inst = instance(tmp_path, BASE)
-    assert validate(inst, result({1: plan(GOOD1), 2: plan([(0, 2), (1, 2)])}, unreachable=[Number(2)])) == []
+    # its plan stops where it stood at an event time (here the block at t=1)
+    inst = instance(tmp_path, BASE + "block((2,2),1).\n")
+    res = result({1: plan(GOOD1), 2: plan([(0, 2), (1, 2)])}, unreachable=[Number(2)], status="unsolved")
+    assert validate(inst, res) == []
 
 
 def test_unsolved_result_without_plans(tmp_path: Path) -> None:
     inst = instance(tmp_path, BASE)
-    assert validate(inst, result({}, status="unsat")) == []
+    assert validate(inst, result({}, status="unsolved", unplaced=[Number(1), Number(2)])) == []
 
 
 # -- one violation per kind -------------------------------------------------------
@@ -135,7 +137,8 @@ def test_missing_step(tmp_path: Path) -> None:
 
 def test_missing_plan(tmp_path: Path) -> None:
     inst = instance(tmp_path, BASE)
-    assert validate(inst, result({1: plan(GOOD1)})) == ["agent 2: no plan"]
+    assert validate(inst, result({1: plan(GOOD1)})) == [
+        "agent 2: no plan, and not named unplaced/1 or unreachable/1"]
 
 
 def test_extra_step_after_leaving(tmp_path: Path) -> None:
@@ -225,13 +228,13 @@ def test_on_blocked_vertex(tmp_path: Path) -> None:
 
 def test_unplaced_agent_with_plan(tmp_path: Path) -> None:
     inst = instance(tmp_path, BASE)
-    res = result({1: plan(GOOD1), 2: plan(GOOD2)}, unplaced=[Number(2)])
+    res = result({1: plan(GOOD1), 2: plan(GOOD2)}, unplaced=[Number(2)], status="unsolved")
     assert validate(inst, res) == ["agent 2: unplaced but has a plan"]
 
 
 def test_unreachable_agent_still_checked_for_jumps(tmp_path: Path) -> None:
-    inst = instance(tmp_path, BASE)
-    res = result({1: plan(GOOD1), 2: plan([(0, 2), (2, 2)])}, unreachable=[Number(2)])
+    inst = instance(tmp_path, BASE + "block((2,2),1).\n")
+    res = result({1: plan(GOOD1), 2: plan([(0, 2), (2, 2)])}, unreachable=[Number(2)], status="unsolved")
     assert validate(inst, res) == ["agent 2: jump from (0,2) to (2,2) at t=1"]
 
 
@@ -368,13 +371,13 @@ def test_cli_several_instance_files(tmp_path: Path) -> None:
 
 def test_cli_violations(tmp_path: Path) -> None:
     proc = run_cli(*files(tmp_path, BASE, result({1: plan(GOOD1)})))
-    assert (proc.returncode, proc.stdout) == (1, "agent 2: no plan\n")
+    assert (proc.returncode, proc.stdout) == (1, "agent 2: no plan, and not named unplaced/1 or unreachable/1\n")
 
 
 def test_cli_invalid_instance(tmp_path: Path) -> None:
     proc = run_cli(*files(tmp_path, BASE + "start(3,(9,9)).\n", result({})))
     assert proc.returncode == EXIT_INVALID
-    assert proc.stderr.startswith("dmapf: invalid input: start(3,(9,9)): unknown agent 3")
+    assert proc.stderr.startswith("dmapf-validate: invalid input: start(3,(9,9)): unknown agent 3")
     assert proc.stdout == ""
 
 
@@ -382,7 +385,7 @@ def test_cli_missing_result(tmp_path: Path) -> None:
     inst, _out = files(tmp_path, BASE, result({}))
     proc = run_cli(inst, str(tmp_path / "nowhere.lp"))
     assert proc.returncode == EXIT_INVALID
-    assert "dmapf: invalid input: cannot read result file" in proc.stderr
+    assert proc.stderr.startswith("dmapf-validate: invalid input: cannot read result file")
 
 
 def test_cli_needs_instance_and_result(tmp_path: Path) -> None:
