@@ -141,7 +141,6 @@ class _Parser:
         self.text, self.name = text, name
         self.at = 0  # where the current token starts
         self.kind, self.value, self.end = "", "", 0
-        self.trailing_comma = False  # whether the last argument list ended in ","
         self.symbols: Dict[_Key, Symbol] = {}
 
     def advance(self) -> None:
@@ -188,8 +187,8 @@ class _Parser:
                 raise self.error("expected a fact")
             name = self.value
             self.advance()
-            args, keys = self.arguments(0) if self.value == "(" else ([], ())
-            if args and self.trailing_comma:
+            args, keys, comma = self.arguments(0) if self.value == "(" else ([], (), False)
+            if comma:
                 raise self.error(f"a comma before ')' belongs to tuples, not to {name}(...)")
             key = (name, keys)
             sym = self.symbols.get(key)
@@ -240,10 +239,10 @@ class _Parser:
             name = text if kind == "name" else ""
             if name:
                 self.advance()
-            args, keys = self.arguments(depth) if self.value == "(" or not name else ([], ())
-            if not name and len(args) == 1 and not self.trailing_comma:
+            args, keys, comma = self.arguments(depth) if self.value == "(" or not name else ([], (), False)
+            if not name and len(args) == 1 and not comma:
                 return args[0], keys[0]  # a term in parentheses, not a tuple
-            if name and self.trailing_comma:
+            if name and comma:
                 raise self.error(f"a comma before ')' belongs to tuples, not to {name}(...)")
             key = (name, keys)
         else:
@@ -263,23 +262,23 @@ class _Parser:
             self.symbols[key] = sym
         return sym
 
-    def arguments(self, depth: int) -> Tuple[List[Symbol], Tuple[_Key, ...]]:
-        """``(t1,...,tn)``, possibly empty, with an optional trailing comma."""
+    def arguments(self, depth: int) -> Tuple[List[Symbol], Tuple[_Key, ...], bool]:
+        """``(t1,...,tn)``, possibly empty, and whether a comma ends it (as in ``(1,)``)."""
         self.expect("(")
         args: List[Symbol] = []
         keys: List[_Key] = []
-        self.trailing_comma = False
+        comma = False
         while self.value != ")" or self.kind != "punct":
             sym, key = self.term(depth + 1)
             args.append(sym)
             keys.append(key)
-            self.trailing_comma = self.value == "," and self.kind == "punct"
-            if self.trailing_comma:
+            comma = self.value == "," and self.kind == "punct"
+            if comma:
                 self.advance()
             elif self.value != ")" or self.kind != "punct":
                 raise self.error("expected ',' or ')'")
         self.advance()
-        return args, tuple(keys)
+        return args, tuple(keys), comma
 
 
 def parse_facts(text: str, name: str = "<text>") -> List[Symbol]:

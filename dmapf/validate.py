@@ -218,7 +218,7 @@ def _status_problems(res: Result) -> List[str]:
     if not res.status:
         return [] if res.facts else [NO_STATUS]  # a malformed status fact is named already
     if res.status not in STATUSES:
-        return [f"status({res.status}): the status is not one of {', '.join(STATUSES)}"]
+        return [f"status({res.status}): the status {res.status} is not one of {', '.join(STATUSES)}"]
     if res.status == "unsolved" and not res.unplaced and not res.unreachable:
         return ["status(unsolved), but no agent is named unplaced/1 or unreachable/1"]
     return []

@@ -8,10 +8,10 @@ from pathlib import Path
 from typing import Dict, Sequence, Tuple
 
 import pytest
-from clingo.symbol import Number, Symbol
+from clingo.symbol import Function, Number, String, Symbol
 
 from dmapf.instance import EXIT_INVALID, Instance, load, xy
-from dmapf.result import Result, write
+from dmapf.result import Result, ResultSyntaxError, decode, parse, write
 from dmapf.validate import check_frozen, frozen_until, validate
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -332,10 +332,10 @@ def test_unknown_option(tmp_path: Path) -> None:
 
 # -- command line -------------------------------------------------------------------
 
-def run_cli(*args: str) -> subprocess.CompletedProcess:
-    """Run ``python -m dmapf.validate`` from the repository root."""
+def run_cli(*args: str, stdin: str = "") -> subprocess.CompletedProcess:
+    """Run ``python -m dmapf.validate`` from the repository root (``stdin`` as its input)."""
     env = dict(os.environ, PYTHONPATH=str(ROOT))
-    return subprocess.run([sys.executable, "-m", "dmapf.validate", *args], cwd=ROOT, env=env,
+    return subprocess.run([sys.executable, "-m", "dmapf.validate", *args], cwd=ROOT, env=env, input=stdin,
                           capture_output=True, text=True, check=False)
 
 
@@ -392,3 +392,426 @@ def test_cli_needs_instance_and_result(tmp_path: Path) -> None:
     assert run_cli(str(tmp_path / "only.lp")).returncode == 2
     proc = run_cli("--help")
     assert proc.returncode == 0 and "--on-goal" in proc.stdout and "RESULT" in proc.stdout
+
+
+# -- the facts of a result file (issue 19, class 10) ------------------------------------
+
+#: the valid result of :data:`BASE` as the text of a result file
+VALID = result({1: plan(GOOD1), 2: plan(GOOD2)}).text()
+#: metrics that agree with :data:`VALID` (2+2 moves, costs 2+2, last arrival at t=2)
+METRICS = ("metric(agents,2). metric(changed,0). metric(unplaced,0). metric(moves,4). metric(soc,4). "
+           "metric(soc_lb,4). metric(makespan,2). metric(rerouted,0). metric(delayed,0).\n")
+
+
+def check_text(tmp_path: Path, text: str, extra: str = "", **kwargs) -> list:
+    """Validate the result text ``text`` (read as a file is) against :data:`BASE` plus ``extra``."""
+    return validate(instance(tmp_path, BASE + extra), parse(text), **kwargs)
+
+
+def test_text_valid(tmp_path: Path) -> None:
+    assert check_text(tmp_path, VALID) == []
+
+
+def test_text_with_comments_and_metrics_is_valid(tmp_path: Path) -> None:
+    text = "% a result\n" + VALID + "%* the metrics\n *%\n" + METRICS + 'meta(version,"0.1.0").\n'
+    assert check_text(tmp_path, text) == []
+
+
+def test_the_same_fact_twice_is_harmless(tmp_path: Path) -> None:
+    assert check_text(tmp_path, VALID + "plan(1,4,(2,0)). status(solved).\n") == []
+
+
+def test_two_vertices_at_one_time(tmp_path: Path) -> None:
+    assert check_text(tmp_path, VALID + "plan(1,4,(1,0)).\n") == [
+        "plan(1,4,(1,0)): agent 1 is on two vertices at t=4 (plan(1,4,(2,0)) too)"]
+
+
+def test_two_vertices_at_one_time_read_first(tmp_path: Path) -> None:
+    # the second vertex comes first in the file: the reader keeps the first, so
+    # the plan also jumps; the duplicate is named either way
+    assert check_text(tmp_path, "plan(1,2,(0,2)).\n" + VALID) == [
+        "plan(1,2,(2,0)): agent 1 is on two vertices at t=2 (plan(1,2,(0,2)) too)",
+        "agent 1: jump from (1,0) to (0,2) at t=2",
+        "agent 1: jump from (0,2) to (2,0) at t=3",
+    ]
+
+
+def test_status_interrupted_is_legal(tmp_path: Path) -> None:
+    assert check_text(tmp_path, VALID.replace("status(solved)", "status(interrupted)")) == []
+
+
+@pytest.mark.parametrize("status", ["maybe", "unsat", "solved(1)", '"solved"', "1", "(solved,)"])
+def test_status_values(tmp_path: Path, status: str) -> None:
+    problems = check_text(tmp_path, VALID.replace("status(solved)", f"status({status})"))
+    assert problems == [f"status({status}): the status {status} is not one of solved, unsolved, interrupted"]
+
+
+def test_two_statuses(tmp_path: Path) -> None:
+    assert check_text(tmp_path, VALID + "status(unsolved).\n") == [
+        "status(unsolved): a second status/1 fact (status(solved) too)"]
+
+
+def test_no_status_in_a_file(tmp_path: Path) -> None:
+    assert check_text(tmp_path, VALID.replace("status(solved).\n", "")) == ["the result has no status/1 fact"]
+
+
+def test_empty_file(tmp_path: Path) -> None:
+    assert check_text(tmp_path, "") == ["the result has no status/1 fact",
+                                        "agent 1: no plan, and not named unplaced/1 or unreachable/1",
+                                        "agent 2: no plan, and not named unplaced/1 or unreachable/1"]
+
+
+def test_unsolved_names_an_unplaced_agent(tmp_path: Path) -> None:
+    text = result({1: plan(GOOD1)}, status="unsolved", unplaced=[Number(2)]).text()
+    assert check_text(tmp_path, text) == []
+
+
+def test_solved_with_an_unplaced_agent(tmp_path: Path) -> None:
+    text = result({1: plan(GOOD1)}, unplaced=[Number(2)]).text()
+    assert check_text(tmp_path, text) == ["agent 2: unplaced/1 is given, but the result has status(solved)"]
+
+
+def test_solved_with_an_unreachable_agent(tmp_path: Path) -> None:
+    text = result({1: plan(GOOD1), 2: plan(GOOD2[:2])}, unreachable=[Number(2)]).text()
+    assert check_text(tmp_path, text, "block((2,2),1).\n") == [
+        "agent 2: unreachable/1 is given, but the result has status(solved)"]
+
+
+def test_unsolved_naming_nobody(tmp_path: Path) -> None:
+    text = VALID.replace("status(solved)", "status(unsolved)")
+    assert check_text(tmp_path, text) == ["status(unsolved), but no agent is named unplaced/1 or unreachable/1"]
+
+
+def test_unsolved_with_an_agent_neither_planned_nor_named(tmp_path: Path) -> None:
+    inst = instance(tmp_path, BASE)
+    assert validate(inst, result({}, status="unsolved", unplaced=[Number(1)])) == [
+        "agent 2: no plan, and not named unplaced/1 or unreachable/1"]
+
+
+def test_unsolved_with_an_incomplete_plan_not_named(tmp_path: Path) -> None:
+    # a kept plan must be complete under any status; only unreachable ones stop early
+    inst = instance(tmp_path, BASE)
+    res = result({1: plan(GOOD1[:3]), 2: plan(GOOD2)}, status="unsolved", unplaced=[Number(2)])
+    assert validate(inst, res) == ["agent 1: missing steps at t=3..4", "agent 2: unplaced but has a plan"]
+
+
+def test_interrupted_with_an_agent_neither_planned_nor_named(tmp_path: Path) -> None:
+    inst = instance(tmp_path, BASE)
+    assert validate(inst, result({1: plan(GOOD1)}, status="interrupted")) == [
+        "agent 2: no plan, and not named unplaced/1 or unreachable/1"]
+
+
+def test_interrupted_naming_the_unplanned(tmp_path: Path) -> None:
+    inst = instance(tmp_path, BASE)
+    assert validate(inst, result({1: plan(GOOD1)}, status="interrupted", unplaced=[Number(2)])) == []
+
+
+def test_both_unplaced_and_unreachable(tmp_path: Path) -> None:
+    inst = instance(tmp_path, BASE)
+    res = result({1: plan(GOOD1)}, status="unsolved", unplaced=[Number(2)], unreachable=[Number(2)])
+    assert validate(inst, res) == ["agent 2: both unplaced/1 and unreachable/1 are given"]
+
+
+def test_unreachable_without_a_plan(tmp_path: Path) -> None:
+    # a joining agent whose goal is unreachable never gets a plan
+    inst = instance(tmp_path, BASE + "join(2,2).\n")
+    assert validate(inst, result({1: plan(GOOD1)}, status="unsolved", unreachable=[Number(2)])) == []
+
+
+def test_unreachable_with_a_complete_plan(tmp_path: Path) -> None:
+    inst = instance(tmp_path, BASE + "block((2,2),4).\n")
+    res = result({1: plan(GOOD1), 2: plan(GOOD2)}, status="unsolved", unreachable=[Number(2)])
+    assert validate(inst, res) == ["agent 2: unreachable, but its plan covers t=0..4 and meets its goal"]
+
+
+def test_unreachable_plan_ending_at_no_event_time(tmp_path: Path) -> None:
+    inst = instance(tmp_path, BASE + "block((2,2),3).\n")
+    res = result({1: plan(GOOD1), 2: plan(GOOD2[:3])}, status="unsolved", unreachable=[Number(2)])
+    assert validate(inst, res) == [
+        "agent 2: unreachable, but its plan ends at t=2, which is no event time "
+        "(it stops where it stood when its goal became unreachable)"]
+
+
+def test_unreachable_plan_with_a_gap(tmp_path: Path) -> None:
+    inst = instance(tmp_path, BASE + "block((2,2),2).\n")
+    res = result({1: plan(GOOD1), 2: {0: xy(0, 2), 2: xy(1, 2)}}, status="unsolved", unreachable=[Number(2)])
+    assert validate(inst, res) == ["agent 2: missing step at t=1 (an unreachable agent's plan has no gaps)"]
+
+
+def test_unreachable_plan_before_its_join(tmp_path: Path) -> None:
+    inst = instance(tmp_path, BASE + "join(2,1). block((2,2),2).\n")
+    res = result({1: plan(GOOD1), 2: plan([(0, 2), (0, 2), (1, 2)])}, status="unsolved", unreachable=[Number(2)])
+    assert validate(inst, res) == ["agent 2: extra step at t=0 outside its interval t=1..4"]
+
+
+def test_unplaced_agent_with_plan_facts_in_a_file(tmp_path: Path) -> None:
+    text = VALID.replace("status(solved)", "status(unsolved)") + "unplaced(2).\n"
+    assert check_text(tmp_path, text) == ["agent 2: unplaced but has a plan"]
+
+
+def test_plan_of_an_unknown_agent_in_a_file(tmp_path: Path) -> None:
+    assert check_text(tmp_path, VALID + "plan(5,4,(1,1)).\n") == ["agent 5: not an agent of the instance"]
+
+
+@pytest.mark.parametrize("time", ["a", '"4"', "(4,)", "f(4)"])
+def test_plan_time_not_an_integer(tmp_path: Path, time: str) -> None:
+    assert check_text(tmp_path, VALID + f"plan(1,{time},(2,0)).\n") == [
+        f"plan(1,{time},(2,0)): the time {time} is not an integer"]
+
+
+def test_plan_time_negative(tmp_path: Path) -> None:
+    assert check_text(tmp_path, VALID + "plan(1,-1,(0,0)).\n") == [
+        "agent 1: extra step at t=-1 outside its interval t=0..4"]
+
+
+def test_plan_time_beyond_the_horizon_in_a_file(tmp_path: Path) -> None:
+    assert check_text(tmp_path, VALID + "plan(2,7,(2,2)).\n") == ["agent 2: step at t=7 beyond the makespan (t=4)"]
+
+
+def test_changed_of_an_unknown_agent(tmp_path: Path) -> None:
+    assert check_text(tmp_path, VALID + "changed(7).\n") == ["agent 7: not an agent of the instance"]
+
+
+def test_changed_of_a_new_agent_with_a_plan(tmp_path: Path) -> None:
+    # whether a new agent's plan changed at an event cannot be seen without the history
+    assert check_text(tmp_path, VALID + "changed(1).\n") == []
+
+
+def test_changed_of_an_agent_without_plan_or_path(tmp_path: Path) -> None:
+    inst = instance(tmp_path, BASE)
+    res = result({1: plan(GOOD1)}, changed=[2], status="unsolved", unplaced=[Number(2)])
+    assert validate(inst, res) == ["agent 2: changed/1 is given, but it has neither a plan nor an existing path"]
+
+
+def test_unknown_facts(tmp_path: Path) -> None:
+    contract = "plan/3, status/1, changed/1, unplaced/1, unreachable/1, event_result/4, metric/2, meta/2"
+    assert check_text(tmp_path, VALID + "foo(1). plan(1,2). status. metric(soc).\n") == [
+        f"{fact}: not a fact of the result contract ({contract})"
+        for fact in ("foo(1)", "plan(1,2)", "status", "metric(soc)")]
+
+
+def test_event_result_valid(tmp_path: Path) -> None:
+    text = VALID + "event_result(0,solved,0,3).\n"
+    assert check_text(tmp_path, text) == []
+    assert check_text(tmp_path, text + "event_result(2,solved,0,1).\n", "block((1,1),2).\n") == []
+
+
+@pytest.mark.parametrize("fact, problem", [
+    ("event_result(0,solved,a,3)", "the number of changed agents a is not an integer"),
+    ("event_result(x,solved,0,3)", "the time x is not an integer"),
+    ("event_result(0,solved,0,\"3\")", "the time in ms \"3\" is not an integer"),
+    ("event_result(0,maybe,0,3)", "the status maybe is not one of solved, unsolved, interrupted"),
+    ("event_result(0,\"solved\",0,3)", "the status \"solved\" is not one of solved, unsolved, interrupted"),
+    ("event_result(0,solved,-1,3)", "a negative count"),
+    ("event_result(3,solved,0,3)", "t=3 is not an event time of the instance"),
+    ("event_result(0,unsolved,0,3)", "the event was unsolved, but the result has status(solved)"),
+    ("event_result(0,interrupted,0,3)", "the event was interrupted, but the result has status(solved)"),
+])
+def test_event_result_invalid(tmp_path: Path, fact: str, problem: str) -> None:
+    assert check_text(tmp_path, VALID + fact + ".\n") == [f"{fact}: {problem}"]
+
+
+def test_two_event_results_at_one_time(tmp_path: Path) -> None:
+    assert check_text(tmp_path, VALID + "event_result(0,solved,0,3). event_result(0,solved,0,4).\n") == [
+        "event_result(0,solved,0,3): 2 event_result/4 facts for t=0",
+        "event_result(0,solved,0,4): 2 event_result/4 facts for t=0"]
+
+
+def test_unsolved_event_in_an_unsolved_result(tmp_path: Path) -> None:
+    text = result({1: plan(GOOD1)}, status="unsolved", unplaced=[Number(2)]).text()
+    assert check_text(tmp_path, text + "event_result(0,unsolved,0,3).\n") == []
+
+
+@pytest.mark.parametrize("fact, problem", [
+    ("metric(soc,a)", "the value a is not an integer"),
+    ("metric(soc,\"4\")", "the value \"4\" is not an integer"),
+    ("metric(1,4)", "the name 1 is not a constant"),
+    ("metric(time_ms,-1)", "a negative value"),
+    ("metric(agents,3)", "the result has 2"),
+    ("metric(changed,1)", "the result has 0"),
+    ("metric(unplaced,1)", "the result has 0"),
+    ("metric(moves,5)", "the result has 4"),
+    ("metric(soc,5)", "the result has 4"),
+    ("metric(makespan,4)", "the result has 2"),
+    ("metric(soc_lb,5)", "above metric(soc,4)"),
+    ("metric(rerouted,1)", "not metric(rerouted,1) + metric(delayed,0)"),
+    ("meta(version,1)", "the value 1 is not a string"),
+    ("meta(\"version\",\"1\")", "the name \"version\" is not a constant"),
+])
+def test_metric_and_meta_invalid(tmp_path: Path, fact: str, problem: str) -> None:
+    name = fact.split("(")[1].split(",")[0]
+    text = VALID + "\n".join(m for m in METRICS.split(" ") if not m.startswith(f"metric({name},")) + f"{fact}.\n"
+    problems = check_text(tmp_path, text)
+    if name == "rerouted":
+        assert problems == [f"metric(changed,0): {problem}"]
+    elif name == "changed":
+        assert problems == [f"{fact}: {problem}", "metric(changed,1): not metric(rerouted,0) + metric(delayed,0)"]
+    elif name == "soc_lb":
+        assert problems == [f"metric(soc_lb,5): {problem}"]
+    else:
+        assert problems == [f"{fact}: {problem}"]
+
+
+def test_two_values_of_a_metric_or_meta(tmp_path: Path) -> None:
+    text = VALID + 'metric(solve_calls,4). metric(solve_calls,5). meta(strategy,"a"). meta(strategy,"b").\n'
+    assert check_text(tmp_path, text) == [
+        "metric(solve_calls,5): a second value of metric solve_calls (metric(solve_calls,4) too)",
+        'meta(strategy,"b"): a second value of meta strategy (meta(strategy,"a") too)']
+
+
+def test_metrics_of_an_unsolved_result(tmp_path: Path) -> None:
+    text = result({1: plan(GOOD1)}, status="unsolved", unplaced=[Number(2)],
+                  metrics={"agents": 2, "unplaced": 1, "moves": 2, "soc": 2, "makespan": 2}).text()
+    assert check_text(tmp_path, text) == []
+
+
+def test_metrics_of_leaving_and_vanishing_agents(tmp_path: Path) -> None:
+    # a leaving agent has no cost; under vanish an agent arrives at its last step
+    metrics = {"moves": 3, "soc": 2, "makespan": 2}
+    text = result({1: plan([(0, 0), (0, 1)]), 2: plan(GOOD2[:3])}, metrics=metrics).text()
+    assert check_text(tmp_path, text, "leave(1,1).\n", on_goal="vanish") == []
+
+
+# -- the reader: only ground facts ------------------------------------------------------------
+
+@pytest.mark.parametrize("text", [
+    "plan(1,0..4,(0,0)).", "plan(1,T,(0,0)) :- T=0.", "p :- q.", ":- p.", "#include \"inst.lp\".",
+    "#script (python)\nprint(1)\n#end.", "plan(1,(0;1),(0,0)).", "plan(1,1+1,(0,0)).", "plan(X,0,(0,0)).",
+    "-status(solved).", "not status(solved).", "status(solved)", "status(solved", "status(solved)).",
+    "p(99999999999).", "p(-2147483649).", "p(1,).", "\"a\".", "1.", "(1,2).", "p(\"a\nb\").", "%* open",
+    "{ p }.", "p(" * 150 + ")" * 150 + ".", "status(solved). #show plan/3.", "p(007).", "p(1a).", "p(a-b).",
+])
+def test_reader_refuses_what_is_not_a_ground_fact(text: str) -> None:
+    with pytest.raises(ResultSyntaxError):
+        parse(text)
+
+
+def test_reader_reads_what_symbols_print() -> None:
+    res = Result(plans={Number(1): {0: xy(0, -1), 1: Function("v", [Function("", [Number(1)]), String("x")])}},
+                 meta={"options": 'a "b" \\ c\nd %x é\t'}, events=[(0, "solved", 0, 5)], metrics={"soc": 3},
+                 status="interrupted", unplaced=[Function("", [])], changed={Function("b'_")})
+    again = parse(res.text())
+    assert again == res and again.facts == res.symbols()
+
+
+def test_reader_with_comments_spaces_and_parentheses() -> None:
+    res = parse("% head\n plan( 1 , 0 , ( 0 , 0 ) ) . %* a\nblock *% plan(1,1,((1,0))).\r\nstatus(solved).\n")
+    assert res.plans == {Number(1): {0: xy(0, 0), 1: xy(1, 0)}} and res.status == "solved"
+
+
+def test_reader_names_the_line() -> None:
+    with pytest.raises(ResultSyntaxError) as err:
+        parse("status(solved).\n\nplan(1,0..4,(0,0)).\n", "r.lp")
+    assert str(err.value) == "r.lp:3: expected ',' or ')', got '..4,(0,0)).'"
+
+
+def test_reader_keeps_the_first_of_two_vertices() -> None:
+    res = parse("plan(1,0,(0,0)). plan(1,0,(1,0)). status(solved). status(unsolved).")
+    assert res.plans == {Number(1): {0: xy(0, 0)}} and res.status == "solved" and len(res.facts) == 4
+
+
+@pytest.mark.parametrize("data, message", [
+    (b"\xef\xbb\xbfstatus(solved).", "f.lp: starts with a UTF-8 byte order mark (BOM); save it without one"),
+    (b"status(solved).\nmeta(a,\"\xff\").", "f.lp: invalid UTF-8 at line 2 (byte 24: b'\\xff', invalid start byte)"),
+    (b"status(solved).\xc3", "f.lp: invalid UTF-8 at line 1 (byte 15: b'\\xc3', unexpected end of data)"),
+])
+def test_decode_refuses_bom_and_invalid_utf8(data: bytes, message: str) -> None:
+    with pytest.raises(ResultSyntaxError) as err:
+        decode(data, "f.lp")
+    assert str(err.value) == message
+
+
+# -- the command line on hostile files (issue 19, class 7) ------------------------------------
+
+def write_bytes(tmp_path: Path, name: str, data: bytes) -> str:
+    """Write ``data`` to ``tmp_path/name``; its path."""
+    path = tmp_path / name
+    path.write_bytes(data)
+    return str(path)
+
+
+def assert_invalid_input(proc: subprocess.CompletedProcess, message: str) -> None:
+    """Exit 65, nothing on stdout, and exactly one line on stderr: the prefix and ``message``."""
+    assert (proc.returncode, proc.stdout) == (EXIT_INVALID, "")
+    assert proc.stderr == f"dmapf-validate: invalid input: {message}\n"
+
+
+def test_cli_result_with_bom(tmp_path: Path) -> None:
+    inst = write_bytes(tmp_path, "inst.lp", BASE.encode())
+    out = write_bytes(tmp_path, "r.lp", b"\xef\xbb\xbf" + VALID.encode())
+    assert_invalid_input(run_cli(inst, out), f"{out}: starts with a UTF-8 byte order mark (BOM); save it without one")
+
+
+def test_cli_result_with_invalid_utf8(tmp_path: Path) -> None:
+    inst = write_bytes(tmp_path, "inst.lp", BASE.encode())
+    out = write_bytes(tmp_path, "r.lp", VALID.encode() + b'meta(version,"\xff\xfe").\n')
+    line = VALID.count("\n") + 1
+    assert_invalid_input(run_cli(inst, out), f"{out}: invalid UTF-8 at line {line} (byte {len(VALID) + 14}: "
+                                             "b'\\xff', invalid start byte)")
+
+
+@pytest.mark.parametrize("data, message", [
+    (b"\xef\xbb\xbf" + BASE.encode(), "starts with a UTF-8 byte order mark (BOM); save it without one"),
+    (BASE.encode() + b'vertex("\xff").\n', f"invalid UTF-8 at line 6 (byte {len(BASE) + 8}: b'\\xff', invalid start byte)"),
+    (BASE.encode() + b"\xc3(\n", f"invalid UTF-8 at line 6 (byte {len(BASE)}: b'\\xc3', invalid continuation byte)"),
+], ids=["bom", "in-a-string", "bare"])
+def test_cli_instance_not_utf8(tmp_path: Path, data: bytes, message: str) -> None:
+    inst = write_bytes(tmp_path, "inst.lp", data)
+    out = write_bytes(tmp_path, "r.lp", VALID.encode())
+    assert_invalid_input(run_cli(inst, out), f"{inst}: {message}")
+
+
+def test_cli_result_not_ground_facts(tmp_path: Path) -> None:
+    inst = write_bytes(tmp_path, "inst.lp", BASE.encode())
+    out = write_bytes(tmp_path, "r.lp", (VALID + "plan(1,T,(0,0)) :- T=5.\n").encode())
+    line = VALID.count("\n") + 1
+    assert_invalid_input(run_cli(inst, out), f"{out}:{line}: unexpected character, got 'T,(0,0)) :- T=5.' "
+                                             "(a result holds only ground facts)")
+
+
+def test_cli_result_with_include_is_not_followed(tmp_path: Path) -> None:
+    inst = write_bytes(tmp_path, "inst.lp", BASE.encode())
+    out = write_bytes(tmp_path, "r.lp", b'meta(a,"%"). #include "inst.lp".\n')
+    assert_invalid_input(run_cli(inst, out), f"{out}:1: unexpected character, got '#include \"inst.lp\".' "
+                                             "(a result holds only ground facts)")
+
+
+def test_cli_two_vertices_at_one_time(tmp_path: Path) -> None:
+    inst = write_bytes(tmp_path, "inst.lp", BASE.encode())
+    out = write_bytes(tmp_path, "r.lp", (VALID + "plan(2,4,(1,2)).\n").encode())
+    proc = run_cli(inst, out)
+    assert (proc.returncode, proc.stdout, proc.stderr) == (
+        1, "plan(2,4,(1,2)): agent 2 is on two vertices at t=4 (plan(2,4,(2,2)) too)\n", "")
+
+
+def test_cli_status_maybe(tmp_path: Path) -> None:
+    inst = write_bytes(tmp_path, "inst.lp", BASE.encode())
+    out = write_bytes(tmp_path, "r.lp", VALID.replace("solved", "maybe").encode())
+    proc = run_cli(inst, out)
+    assert (proc.returncode, proc.stdout) == (1, "status(maybe): the status maybe is not one of solved, unsolved, "
+                                                 "interrupted\n")
+
+
+def test_cli_instance_from_a_pipe(tmp_path: Path) -> None:
+    out = write_bytes(tmp_path, "r.lp", VALID.encode())
+    proc = run_cli("/dev/stdin", out, stdin=BASE)
+    assert (proc.returncode, proc.stdout, proc.stderr) == (0, "valid: 2 agents, 4 steps\n", "")
+
+
+def test_cli_instance_from_a_pipe_names_it(tmp_path: Path) -> None:
+    out = write_bytes(tmp_path, "r.lp", VALID.encode())
+    proc = run_cli("/dev/stdin", out, stdin=BASE + "start(3,(9,9)).\n")
+    assert proc.returncode == EXIT_INVALID
+    assert proc.stderr.startswith("dmapf-validate: invalid input: start(3,(9,9)): unknown agent 3")
+    assert "/dev/stdin:6" in proc.stderr and "dmapf-validate-" not in proc.stderr
+
+
+def test_cli_result_from_a_pipe(tmp_path: Path) -> None:
+    inst = write_bytes(tmp_path, "inst.lp", BASE.encode())
+    proc = run_cli(inst, "/dev/stdin", stdin=VALID)
+    assert (proc.returncode, proc.stdout, proc.stderr) == (0, "valid: 2 agents, 4 steps\n", "")
+
+
+def test_cli_result_is_a_directory(tmp_path: Path) -> None:
+    inst = write_bytes(tmp_path, "inst.lp", BASE.encode())
+    assert_invalid_input(run_cli(inst, str(tmp_path)), f"cannot read result file {tmp_path}: Is a directory")
