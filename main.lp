@@ -40,9 +40,9 @@ def _find_control():
 
 
 sys.path.insert(0, _find_control())
-import control  # noqa: E402
+from dmapf import app  # noqa: E402
 
 
 def main(prg):
-    control.clingo_main_entry(prg)
+    app.clingo_main_entry(prg)
 #end.

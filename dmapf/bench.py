@@ -192,7 +192,7 @@ def dmapf_command() -> List[str]:
     if found:
         return [found]
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    return [sys.executable, "-c", f"import sys; sys.path.insert(0, {root!r}); import control; control.cli()"]
+    return [sys.executable, "-c", f"import sys; sys.path.insert(0, {root!r}); from dmapf import app; app.cli()"]
 
 
 def strategy_available(cmd: Sequence[str], strategy: str) -> bool:

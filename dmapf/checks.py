@@ -9,15 +9,16 @@ more there are.
 
 The module also holds the time-line rules shared with :mod:`dmapf.validate`:
 when an agent is present, which goal is current, how a path is extended, and
-which pairs of plans conflict.
+which pairs of plans conflict (:mod:`dmapf.conflicts`).
 """
 from __future__ import annotations
 
 from collections import defaultdict
-from typing import Callable, Dict, Iterable, List, NamedTuple, Optional, Sequence, Tuple
+from typing import Callable, Dict, Iterable, List, Optional, Sequence, Tuple
 
 from clingo.symbol import Function, Number, Symbol
 
+from .conflicts import Conflict, conflicts
 from .instance import Agent, InputError, Instance, Vertex
 
 #: values of the ``on_goal`` option
@@ -28,20 +29,6 @@ HORIZONS = ("absolute", "relative")
 Plan = Dict[int, Vertex]
 #: ``(time from which it holds, goal/2 or retarget/3 fact)``, by time
 GoalTimeline = List[Tuple[int, Symbol]]
-
-
-class Conflict(NamedTuple):
-    """Two agents at one vertex (``other is None``) or swapping over an edge.
-
-    For a swap, ``first`` moves from ``vertex`` to ``other`` between
-    ``time - 1`` and ``time`` while ``second`` moves the other way.
-    """
-
-    time: int
-    first: Agent
-    second: Agent
-    vertex: Vertex
-    other: Optional[Vertex] = None
 
 
 # -- time-line rules shared with the validator ------------------------------
@@ -97,28 +84,6 @@ def extend(path: Plan, until: int) -> Plan:
         vertex = path.get(time, vertex)
         out[time] = vertex
     return out
-
-
-def conflicts(plans: Dict[Agent, Plan]) -> List[Conflict]:
-    """Vertex and swap conflicts between plans, ordered by time and agents."""
-    occupants: Dict[Tuple[int, Vertex], List[Agent]] = defaultdict(list)
-    movers: Dict[Tuple[int, Vertex, Vertex], List[Agent]] = defaultdict(list)
-    for agent in sorted(plans):
-        plan = plans[agent]
-        for time in sorted(plan):
-            occupants[(time, plan[time])].append(agent)
-            before = plan.get(time - 1)
-            if before is not None and before != plan[time]:
-                movers[(time, before, plan[time])].append(agent)
-    found = [Conflict(time, a, b, vertex)
-             for (time, vertex), agents in occupants.items()
-             for i, a in enumerate(agents) for b in agents[i + 1:]]
-    for (time, u, v), agents in movers.items():
-        if u < v:
-            for a in agents:
-                for b in movers.get((time, v, u), ()):
-                    found.append(Conflict(time, a, b, u, v) if a < b else Conflict(time, b, a, v, u))
-    return sorted(found, key=lambda c: (c.time, c.first, c.second, c.other is not None, c.vertex))
 
 
 # -- the checks -------------------------------------------------------------

@@ -81,7 +81,8 @@ def table1(n: int, existing: int, new: int, seed: int, tries: int = 20,
     whether step 1 fails (expansions start); ``check_limit`` seconds bound it,
     as on hard draws the full solve can take many minutes after that.
     """
-    from control import Options, run_text  # the generator plans with dmapf itself
+    from dmapf.app import solve_text as run_text  # the generator plans with dmapf itself
+    from dmapf.options import Options
 
     m = 2 * (n - 1)
     first: Optional[str] = None
@@ -117,7 +118,8 @@ def _existing(n: int, existing: int, seed: int, attempt: int, slack: str,
     (slow) planning of the existing agents.  The existing agents keep off the
     cells of the first ``reserved`` corner/edge tasks (4 unless more new agents).
     """
-    from control import Options, run_text  # the generator plans with dmapf itself
+    from dmapf.app import solve_text as run_text  # the generator plans with dmapf itself
+    from dmapf.options import Options
 
     m = 2 * (n - 1)
     corner_cells = {c for task in corners(n)[:reserved] for c in task}
@@ -126,7 +128,7 @@ def _existing(n: int, existing: int, seed: int, attempt: int, slack: str,
     base = facts(n, tasks, m)
     # like the seed, the existing plans are the solver's first plans
     # within the makespan (no optimisation), so they take detours
-    res, _ = run_text(base, Options(strategy="replan-all", quality="any", smallest_horizon=False,
+    res, _ = run_text(base, Options(strategy="replan-all", quality="any", initial="joint", smallest_horizon=False,
                                     slack=None if slack == "full" else int(slack)))
     if res.status != "solved":
         return None

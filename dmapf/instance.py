@@ -118,48 +118,30 @@ def xy(x: int, y: int) -> Symbol:
 
 # -- reading files ---------------------------------------------------------
 
-def _check_statements(texts: Sequence[Tuple[str, str]]) -> Dict[Symbol, str]:
-    """Refuse everything that is not a fact; return each fact's ``file:line``."""
+def _check_statements(texts: Sequence[Tuple[str, str]]) -> Tuple[Dict[Symbol, str], List[ast.AST]]:
+    """Refuse everything that is not a fact; return each fact's ``file:line``
+    and the parsed statements (each text is parsed once, here)."""
     errors: List[str] = []
     lines: Dict[Symbol, str] = {}
+    statements: List[ast.AST] = []
 
-    def visit(stm: ast.AST) -> None:
-        loc = stm.location.begin
-        here = f"{loc.filename}:{loc.line}"
+    def visit(name: str, stm: ast.AST) -> None:
+        here = f"{name}:{stm.location.begin.line}"
         if getattr(ast.ASTType, "Comment", None) is not None and stm.ast_type == ast.ASTType.Comment:
             return
         if stm.ast_type == ast.ASTType.Program:
             if stm.name != "base" or stm.parameters:
                 errors.append(f"{here}: only '#program base.' is allowed in an instance, not '{stm}'")
             return
-        if stm.ast_type == ast.ASTType.Rule:
-            head = stm.head
-            if stm.body or head.ast_type != ast.ASTType.Literal or head.sign != ast.Sign.NoSign \
-                    or head.atom.ast_type != ast.ASTType.SymbolicAtom:
-                errors.append(f"{here}: an instance may contain only facts, not the rule '{stm}'")
-                return
-            term = head.atom.symbol
-            if term.ast_type == ast.ASTType.Pool:
-                terms = list(term.arguments)
-            else:
-                terms = [term]
-            for t in terms:
-                if t.ast_type != ast.ASTType.Function or t.external:
-                    errors.append(f"{here}: not an instance fact: '{stm}'")
-                    continue
-                name, arity = t.name, len(t.arguments)
-                if name not in SIGNATURES:
-                    errors.append(f"{here}: unknown predicate {name}/{arity} in '{stm}'"
-                                  f" (known: {', '.join(f'{k}/{v}' for k, v in SIGNATURES.items())})")
-                elif SIGNATURES[name] != arity:
-                    errors.append(f"{here}: wrong arity {name}/{arity} in '{stm}', expected {name}/{SIGNATURES[name]}")
-                try:
-                    lines.setdefault(clingo.parse_term(str(t)), here)
-                except RuntimeError:  # intervals or pooling: no single symbol
-                    pass
+        if stm.ast_type != ast.ASTType.Rule:
+            kind = str(stm).split("(")[0].split()[0] if str(stm) else stm.ast_type.name
+            errors.append(f"{here}: an instance may contain only facts, not '{kind}' ('{str(stm)[:60]}')")
             return
-        kind = str(stm).split("(")[0].split()[0] if str(stm) else stm.ast_type.name
-        errors.append(f"{here}: an instance may contain only facts, not '{kind}' ('{str(stm)[:60]}')")
+        problem = _fact_problem(stm, here, lines)
+        if problem:
+            errors.append(problem)
+        else:
+            statements.append(stm)
 
     for name, text in texts:
         # the parser would open included files itself: refuse them first
@@ -171,17 +153,61 @@ def _check_statements(texts: Sequence[Tuple[str, str]]) -> Dict[Symbol, str]:
             continue
         messages: List[str] = []
         try:
-            ast.parse_files([name], visit, logger=lambda _c, m: messages.append(m))
+            ast.parse_string(text, lambda stm, name=name: visit(name, stm),
+                             logger=lambda _c, m: messages.append(m))
         except RuntimeError:
-            detail = messages[0].strip() if messages else "syntax error"
+            detail = messages[0].strip().replace("<string>", name) if messages else "syntax error"
             errors.append(f"{name}: cannot parse: {detail}")
     if errors:
         raise InputError(errors[0] + (f" (and {len(errors) - 1} more problems)" if len(errors) > 1 else ""))
-    return lines
+    return lines, statements
+
+
+def _fact_problem(stm: ast.AST, here: str, lines: Dict[Symbol, str]) -> Optional[str]:
+    """Why a rule is not an instance fact (``None`` if it is one); records its line."""
+    head = stm.head
+    if stm.body or head.ast_type != ast.ASTType.Literal or head.sign != ast.Sign.NoSign \
+            or head.atom.ast_type != ast.ASTType.SymbolicAtom:
+        return f"{here}: an instance may contain only facts, not the rule '{stm}'"
+    term = head.atom.symbol
+    terms = list(term.arguments) if term.ast_type == ast.ASTType.Pool else [term]
+    for t in terms:
+        if t.ast_type != ast.ASTType.Function or t.external:
+            return f"{here}: not an instance fact: '{stm}'"
+        name, arity = t.name, len(t.arguments)
+        if name not in SIGNATURES:
+            return (f"{here}: unknown predicate {name}/{arity} in '{stm}'"
+                    f" (known: {', '.join(f'{k}/{v}' for k, v in SIGNATURES.items())})")
+        if SIGNATURES[name] != arity:
+            return f"{here}: wrong arity {name}/{arity} in '{stm}', expected {name}/{SIGNATURES[name]}"
+        try:
+            lines.setdefault(clingo.parse_term(str(t)), here)
+        except RuntimeError:  # intervals or pooling: no single symbol
+            pass
+    return None
+
+
+def read_texts(texts: Sequence[Tuple[str, str]]) -> Tuple[List[Symbol], Dict[Symbol, str]]:
+    """The ground facts of instance texts ``(name, text)`` and their origins.
+
+    Each text is parsed once; the checked statements are grounded as they
+    are.  Raises :class:`InputError` for anything that is not a fact.
+    """
+    origin_lines, statements = _check_statements(texts)
+    messages: List[str] = []
+    ctl = clingo.Control(["--warn=none"], logger=lambda _c, m: messages.append(m))
+    try:
+        with ast.ProgramBuilder(ctl) as builder:
+            for stm in statements:
+                builder.add(stm)
+        ctl.ground([("base", [])])
+    except RuntimeError:
+        raise InputError(f"cannot ground the facts: {' '.join(messages)[:200]}") from None
+    return [atom.symbol for atom in ctl.symbolic_atoms], origin_lines
 
 
 def read_facts(paths: Sequence[str]) -> Tuple[List[Symbol], str, Dict[Symbol, str]]:
-    """Read instance files: the ground facts, their sha256 and their origins.
+    """Read instance files (each once): the ground facts, their sha256 and their origins.
 
     Raises :class:`InputError` for anything that is not a fact.
     """
@@ -194,19 +220,8 @@ def read_facts(paths: Sequence[str]) -> Tuple[List[Symbol], str, Dict[Symbol, st
         except OSError as err:
             raise InputError(f"cannot read instance file {path}: {err.strerror}") from None
         digest.update(data)
-        # clingo reports locations by the string name we give; keep the path
         texts.append((path, data.decode("utf-8", errors="replace")))
-    origin_lines = _check_statements(texts)
-    symbols: List[Symbol] = []
-    for path, text in texts:
-        messages: List[str] = []
-        ctl = clingo.Control(["--warn=none"], logger=lambda _c, m: messages.append(m))
-        try:
-            ctl.add("base", [], text)
-            ctl.ground([("base", [])])
-        except RuntimeError:
-            raise InputError(f"{path}: cannot ground the facts: {' '.join(messages)[:200]}") from None
-        symbols.extend(atom.symbol for atom in ctl.symbolic_atoms)
+    symbols, origin_lines = read_texts(texts)
     return symbols, digest.hexdigest(), origin_lines
 
 
@@ -303,3 +318,9 @@ def load(paths: Sequence[str]) -> Instance:
     """Read instance files into an :class:`Instance` (raises :class:`InputError`)."""
     symbols, sha, origin = read_facts(paths)
     return from_symbols(symbols, sha, origin)
+
+
+def load_text(text: str, name: str = "<instance>") -> Instance:
+    """Read instance text into an :class:`Instance` (raises :class:`InputError`)."""
+    symbols, origin = read_texts([(name, text)])
+    return from_symbols(symbols, hashlib.sha256(text.encode()).hexdigest(), origin)

@@ -34,9 +34,13 @@
 %   hcross(J,U,V,T)  plan version J crosses {U,V} (U < V) at step T
 %   taken(J,V,T)     a fixed plan version on J's chain is at V at T
 %   taken_x(J,U,V,T) a fixed plan version on J's chain crosses {U,V} at T
-% Output:
-%   hit(P,T)         slot P collides with a fixed plan at time T
-%   hit_h(J,T)       fixed plan J collides with a slot at time T
+% Output (shown: step 3c reads the collisions from the model):
+%   hit(P,X,T)       slot P collides with a fixed plan at time T at place X:
+%                    a vertex, or swap(U,V) for crossing the edge {U,V}
+%   hit_h(J,X,T)     fixed plan J collides with a slot at time T at place X
+%                    (whichever of the two parts came later derives it)
+%   collides(P,T)    slot P collides with some fixed plan at time T
+%   struck(J,T)      fixed plan J collides with some slot at time T
 % Externals:
 %   fixed(J)         plan version J is the kept plan of an agent outside
 %                    the conflict set
@@ -56,14 +60,15 @@ cross(p,U,V,T)   :- mv(p,V,U,T), U < V.
 crossed(p,U,V,T) :- cross(p,U,V,T).
 crossed(p,U,V,T) :- xprev(p,U,Lo,Hi,Q), T = Lo..Hi, adj(U,V), U < V,
                     crossed(Q,U,V,T).
-hit(p,T)         :- at(p,V,T), hprev(p,V,Lo,Hi,J), T = Lo..Hi, taken(J,V,T).
-hit(p,T)         :- cross(p,U,V,T), hxprev(p,U,Lo,Hi,J), T = Lo..Hi,
+hit(p,V,T)       :- at(p,V,T), hprev(p,V,Lo,Hi,J), T = Lo..Hi, taken(J,V,T).
+hit(p,swap(U,V),T) :- cross(p,U,V,T), hxprev(p,U,Lo,Hi,J), T = Lo..Hi,
                     taken_x(J,U,V,T).
+collides(p,T)    :- hit(p,_,T).
 
 % --- test -----------------------------------------------------------------
 :- at(p,V,T), prev(p,V,Lo,Hi,Q), T = Lo..Hi, used(Q,V,T).
 :- cross(p,U,V,T), xprev(p,U,Lo,Hi,Q), T = Lo..Hi, crossed(Q,U,V,T).
-:- hit(p,T), not soft.
+:- collides(p,T), not soft.
 
 #program hold(j).
 % A plan version: the facts hold(j,V,T) and its chain links come with it.
@@ -79,10 +84,11 @@ taken(j,V,T)     :- hold_prev(j,V,Lo,Hi,J), T = Lo..Hi, taken(J,V,T).
 taken_x(j,U,V,T) :- hcross(j,U,V,T), fixed(j).
 taken_x(j,U,V,T) :- hold_xprev(j,U,Lo,Hi,J), T = Lo..Hi, adj(U,V), U < V,
                     taken_x(J,U,V,T).
-hit_h(j,T)       :- hold(j,V,T), fixed(j), hold_sprev(j,V,Lo,Hi,Q),
+hit_h(j,V,T)     :- hold(j,V,T), fixed(j), hold_sprev(j,V,Lo,Hi,Q),
                     T = Lo..Hi, used(Q,V,T).
-hit_h(j,T)       :- hcross(j,U,V,T), fixed(j), hold_sxprev(j,U,Lo,Hi,Q),
+hit_h(j,swap(U,V),T) :- hcross(j,U,V,T), fixed(j), hold_sxprev(j,U,Lo,Hi,Q),
                     T = Lo..Hi, crossed(Q,U,V,T).
+struck(j,T)      :- hit_h(j,_,T).
 
 % --- test -----------------------------------------------------------------
-:- hit_h(j,T), not soft.
+:- struck(j,T), not soft.

@@ -15,9 +15,7 @@
 %   node(V)         V is a vertex of the graph
 %   adj(U,V)        one step leads from U to V (U != V)
 %   adj(U,V,1)      the same, with a constant for gringo's join order
-%   horizon(T)      T is a time step of the makespan (for by/1 below)
 % Externals:
-%   by(T)           assumed true to ask every replanned agent to be done at T
 %   soft            true in the expansion step: collisions with fixed plans
 %                   become weak constraints instead of hard ones
 % ==========================================================================
@@ -31,15 +29,17 @@
 node((X,Y))  :- grid(W,H), X = 0..W-1, Y = 0..H-1, not obstacle((X,Y)).
 node(V)      :- vertex(V).
 
-adj((X,Y),(X+DX,Y+DY)) :- node((X,Y)), node((X+DX,Y+DY)),
-                          grid(_,_), (DX,DY) = ((1,0);(-1,0);(0,1);(0,-1)).
+% one rule per direction: with the direction as a variable (a pool or a
+% step/2 fact) gringo joined node/1 with node/1 before binding it, which is
+% quadratic in the cells (6.3 s instead of 0.04 s on a 161x63 map, measured)
+adj((X,Y),(X+1,Y)) :- node((X,Y)), node((X+1,Y)), grid(_,_).
+adj((X,Y),(X-1,Y)) :- node((X,Y)), node((X-1,Y)), grid(_,_).
+adj((X,Y),(X,Y+1)) :- node((X,Y)), node((X,Y+1)), grid(_,_).
+adj((X,Y),(X,Y-1)) :- node((X,Y)), node((X,Y-1)), grid(_,_).
 adj(U,V)     :- edge(U,V), node(U), node(V), U != V.
-
-horizon(0..M) :- makespan(M).
 
 % adj/2 with a constant third argument: a join-order aid for agent.lp
 adj(U,V,1)   :- adj(U,V).
 
 % --- externals ------------------------------------------------------------
-#external by(T) : horizon(T).
 #external soft.

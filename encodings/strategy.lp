@@ -6,7 +6,7 @@
 % assumptions; the encoding never changes between strategies.
 %
 % Input:
-%   slot/4, at/3, done/2  from agent.lp;  hit/2, hit_h/2 from conflict.lp
+%   slot/4, at/3, done/2  from agent.lp;  collides/2, struck/2 from conflict.lp
 %   hold(J,V,T)           plan version J
 % Output:
 %   replan(P)             slot P gets a new plan; otherwise it keeps the
@@ -32,12 +32,12 @@
 { replan(p) } :- candidate(p).
 
 % --- optimize -------------------------------------------------------------
-:~ hit(p,T), soft. [1@3,slot(p),T]
+:~ collides(p,T), soft. [1@3,slot(p),T]
 :~ replan(p), penalize(p). [1@2,p]
 :~ replan(p), slot(p,_,T0,TE), slot_goal(p,_), T = T0..TE, not done(p,T). [1@1,p,T]
 
 #program hold(j).
-:~ hit_h(j,T), soft. [1@3,hold(j),T]
+:~ struck(j,T), soft. [1@3,hold(j),T]
 
 #program keep(p,j).
 % a slot that is not replanned follows its current plan version

@@ -25,6 +25,8 @@ if str(ROOT) not in sys.path:  # control.py is a top-level module of the project
     sys.path.insert(0, str(ROOT))
 
 import control  # noqa: E402
+from dmapf import app  # noqa: E402
+from dmapf.options import Options  # noqa: E402
 from dmapf.instance import InputError, Instance, load  # noqa: E402
 from dmapf.result import Result  # noqa: E402
 from dmapf.validate import validate  # noqa: E402
@@ -109,18 +111,18 @@ def check_code(res: Result, code: int) -> None:
 
 
 def solve_and_validate(text: str, *, expect: Optional[str] = None, trace: bool = False,
-                       args: Sequence[str] = (), **opts) -> Tuple[Result, int]:
-    """Run ``control.run_text`` on ``text`` and validate the result.
+                       args: Sequence[str] = (), log=None, **opts) -> Tuple[Result, int]:
+    """Run :func:`dmapf.app.solve_text` on ``text`` and validate the result.
 
-    ``opts`` are :class:`control.Options` fields.  The instance is loaded
+    ``opts`` are :class:`dmapf.options.Options` fields.  The instance is loaded
     independently with :func:`dmapf.instance.load` from a temporary file;
     the result must pass :func:`dmapf.validate.validate` under the same
     ``on_goal``/``horizon`` semantics, and its exit code must match its
     status.  ``expect`` optionally fixes the status.
     """
     inst = load_text(text)
-    options = control.Options(trace=trace, **opts)
-    res, code = control.run_text(text, options, args)
+    options = Options(trace=trace, **opts)
+    res, code = app.solve_text(text, options, args, log=log)
     problems = validate(inst, res, on_goal=options.on_goal, horizon=options.horizon)
     assert problems == [], f"invalid result for options {opts}:\n" + "\n".join(problems) + "\n" + text
     check_code(res, code)

@@ -9,7 +9,7 @@ exact, so the oracle is exact.
 
 For the conflict strategy, the state at the final step 3a (the conflict set
 C, and the plans everybody follows at that moment: tentative plans for C,
-kept plans for NC) is recorded by wrapping :meth:`control.Engine.subset`;
+kept plans for NC) is read from the run's public event log (``subset`` steps);
 no subset of C smaller than the reported S may be feasible from that state.
 For min-change, no set of existing agents smaller than the changed ones may
 be feasible with the input paths.
@@ -17,7 +17,6 @@ be feasible with the input paths.
 from __future__ import annotations
 
 import random
-import re
 import subprocess
 from dataclasses import dataclass, field
 from typing import Dict, List, Optional, Sequence, Tuple
@@ -28,6 +27,7 @@ from clingo.symbol import Number
 from conftest import (BIN, ROOT, OPTIMAL, SOLVED, UNSAT, Cell, Plan, control, extend, grid_text, load_text,
                       solve_and_validate, step1_feasible, subsets)
 from dmapf.checks import conflicts
+from dmapf.report import EventLog
 from dmapf.result import read
 from dmapf.validate import validate
 
@@ -134,33 +134,24 @@ class Round:
 
 
 def run_recorded(text: str, **opts) -> Tuple[object, int, List[Round], List[str]]:
-    """Run the solver, recording each step 3a and the trace lines."""
+    """Run the solver, reading each step 3a and the trace lines from its event log."""
+    log = EventLog()
+    res, code = solve_and_validate(text, log=log, snapshots=True, **opts)
     rounds: List[Round] = []
-    messages: List[str] = []
-    original = control.Engine.subset
-
-    def subset(self, t, conflict, nc):
-        snapshot = {a.number: dict(self.plan[a]) for a in self.plan}
-        ok = original(self, t, conflict, nc)
+    for i, step in enumerate(log.steps):
+        if step.kind != "subset":
+            continue
         chosen = None
-        if ok:
-            match = re.search(r"S=\{([0-9,]*)\} \(\|S\|=(\d+)\)", messages[-1])
-            assert match, messages[-1]
-            chosen = [int(a) for a in match.group(1).split(",") if a]
-            assert len(chosen) == int(match.group(2))
-        rounds.append(Round([a.number for a in conflict], [a.number for a in nc], snapshot, ok, chosen))
-        return ok
-
-    patched = {"subset": subset, "trace": lambda self, text: messages.append(text)}
-    saved = {name: getattr(control.Engine, name) for name in patched}
-    try:  # only this run is recorded, not the oracle's runs
-        for name, fn in patched.items():
-            setattr(control.Engine, name, fn)
-        res, code = solve_and_validate(text, **opts)
-    finally:
-        for name, fn in saved.items():
-            setattr(control.Engine, name, fn)
-    return res, code, rounds, messages
+        if step.sat:
+            after = [s for s in log.steps[i + 1:] if s.kind in ("chosen", "subset", "expand")]
+            assert after and after[0].kind == "chosen", [s.text for s in log.steps[i:]]
+            chosen = [a.number for a in after[0].subset]
+            assert len(chosen) == after[0].k
+        conflict = [a.number for a in step.conflict]
+        plans = {a.number: dict(c) for a, c in step.plans.items()}
+        nc = [a for a in sorted(plans) if a not in conflict]
+        rounds.append(Round(conflict, nc, plans, bool(step.sat), chosen))
+    return res, code, rounds, [s.text for s in log.steps]
 
 
 @pytest.fixture(scope="module")

@@ -8,7 +8,7 @@ clintest solver that grounds the parametrised parts (``slot(p)``,
 way the control does.  The chain facts ``prev/5``/``xprev/5`` are computed
 here independently of control.py (:func:`chain_facts`).
 
-The last tests compare the windows of :meth:`control.Engine.window` with a
+The last tests compare the windows of :meth:`dmapf.state.State.window` with a
 brute-force search over time-expanded states.
 """
 from __future__ import annotations
@@ -24,7 +24,10 @@ from clintest.quantifier import All, Any, Exact
 from clintest.solver import Solver
 from clintest.test import And, Assert, Test
 
-from conftest import control, load_text, time_expanded
+from conftest import load_text, time_expanded
+from dmapf.grounding import ENCODINGS
+from dmapf.parts import Parts as PartsRegistry
+from dmapf.state import Bound, State
 
 Window = Dict[Tuple[int, int], Tuple[int, int]]
 
@@ -52,7 +55,7 @@ class Parts(Solver):
     def control(self) -> clingo.Control:
         """The grounded control with the externals assigned."""
         ctl = clingo.Control(["0", "--warn=none"] + ([] if self.optimize else ["--opt-mode=ignore"]))
-        for path in control.ENCODINGS:
+        for path in ENCODINGS:
             ctl.load(path)
         ctl.add("base", [], self.facts)
         parts = [("base", [])]
@@ -295,9 +298,9 @@ def test_rotation_is_allowed() -> None:
 ORDERS = pytest.mark.parametrize("hold_first", [True, False], ids=["hold-then-slot", "slot-then-hold"])
 
 
-def hit_atom(hold_first: bool, t: int) -> str:
-    """The collision atom: the part grounded later reports it."""
-    return f"hit(0,{t})" if hold_first else f"hit_h(0,{t})"
+def hit_atom(hold_first: bool, t: int, place: str) -> str:
+    """The collision atom at a place: the part grounded later reports it."""
+    return f"hit(0,{place},{t})" if hold_first else f"hit_h(0,{place},{t})"
 
 
 @ORDERS
@@ -341,13 +344,13 @@ def test_conflicts_with_fixed_plans_are_rejected_or_soft(hold_first: bool) -> No
                                       hold_first)
     assert ("hxprev(0,(0,0),1,1,0)." if hold_first else "hold_sxprev(0,(0,0),1,1,0).") in swap
     run(UNSAT, Parts(swap, slots=[0], holds=[0]))
-    run(And(SAT, Assert(All(), Contains(hit_atom(hold_first, 1)))),
+    run(And(SAT, Assert(All(), Contains(hit_atom(hold_first, 1, "swap((0,0),(1,0))")))),
         Parts(swap, slots=[0], holds=[0], externals={"soft": True}))
     run(SAT, Parts(swap, slots=[0], holds=[0], externals={"fixed(0)": False}))
     # a fixed plan sitting on the slot's goal: a vertex conflict at t=1
     sit = LINE3 + with_hold([(1, 0), (1, 0)], TO_MIDDLE[:1], hold_first)
     run(UNSAT, Parts(sit, slots=[0], holds=[0]))
-    run(And(SAT, Assert(All(), Contains(hit_atom(hold_first, 1)))),
+    run(And(SAT, Assert(All(), Contains(hit_atom(hold_first, 1, "(1,0)")))),
         Parts(sit, slots=[0], holds=[0], externals={"soft": True}))
     run(SAT, Parts(sit, slots=[0], holds=[0], externals={"fixed(0)": False}))
 
@@ -380,10 +383,10 @@ def test_soft_collisions_are_minimised(hold_first: bool) -> None:
     facts = LINE3 + with_hold([(2, 0), (1, 0), (2, 0)],
                               [(0, "a", 0, 2, (1, 0), {(0, 0): (0, 1), (1, 0): (1, 2)})], hold_first)
     solver = OptimalModels(facts, slots=[0], holds=[0], externals={"soft": True}, optimize=True)
-    run(And(SAT, Assert(All(), NotA(Contains(hit_atom(hold_first, 1)))),
+    run(And(SAT, Assert(All(), NotA(Contains(hit_atom(hold_first, 1, "(1,0)")))),
             Assert(All(), Contains(at(0, (0, 0), 1)))), solver)
     # a colliding model exists, but is not optimal
-    run(Assert(Any(), Contains(hit_atom(hold_first, 1))),
+    run(Assert(Any(), Contains(hit_atom(hold_first, 1, "(1,0)"))),
         Parts(facts, slots=[0], holds=[0], externals={"soft": True}))
     # without soft the colliding plan is simply excluded
     run(Assert(All(), Contains(at(0, (0, 0), 1))), Parts(facts, slots=[0], holds=[0]))
@@ -429,11 +432,41 @@ def test_candidate_as_a_fact_works_like_an_assigned_external() -> None:
 
 # -- windows against a brute-force time-expanded search ------------------------------
 
-def engine_for(text: str, slack: Optional[int] = None) -> Tuple[control.Engine, object]:
+def state_for(text: str) -> Tuple[State, object]:
     inst = load_text(text)
-    engine = control.Engine(clingo.Control(["--warn=none"]), inst, control.Options(slack=slack),
-                            lambda _m: None)
-    return engine, inst
+    return State(inst, "absolute"), inst
+
+
+def window(state: State, agent: Symbol, t0: int, te: int, goal: Optional[Symbol],
+           slack: Optional[int]):
+    """The window of ``agent`` from t0 to te towards ``goal`` (no corridor)."""
+    state.end[agent] = te
+    if goal is None:
+        state.goal.pop(agent, None)
+    else:
+        state.goal[agent] = goal
+    return state.window(agent, t0, Bound(slack, None))
+
+
+class Recorder:
+    """A stand-in for the Grounder: it records the facts it is asked to ground."""
+
+    def __init__(self) -> None:
+        self.written: List[str] = []
+        self.externals: Dict[Symbol, bool] = {}
+
+    def ground(self, facts: str, parts) -> int:
+        self.written.extend(facts.splitlines())
+        return 0
+
+    def declare(self, sym: Symbol) -> None:
+        self.externals[sym] = False
+
+    def set(self, sym: Symbol, value: bool) -> None:
+        self.externals[sym] = value
+
+    def release(self, sym: Symbol) -> None:
+        self.externals.pop(sym, None)
 
 
 def window_states(cells) -> Set[Tuple[Symbol, int]]:
@@ -466,23 +499,23 @@ def test_full_windows_equal_time_expanded_reachability(seed: int) -> None:
         vertices = base.vertices
         start, goal = rng.choice(vertices), rng.choice(vertices)
         text = graph + f"agent(1). start(1,{start}). goal(1,{goal}). makespan(30).\n"
-        engine, inst = engine_for(text)
+        state, inst = state_for(text)
         agent = inst.agents[0]
         blocked: Set[Symbol] = set()
         if rng.random() < 0.4:
             others = [v for v in vertices if v not in (start, goal)]
             for v in rng.sample(others, min(len(others), rng.randint(1, 2))):
                 tb = rng.randint(0, 2)
-                engine.blocked.append((v, tb))
+                state.blocked.append((v, tb))
                 blocked.add(v)
             t0 = 2 + rng.randint(0, 2)  # every block is in force by t0
         else:
             t0 = rng.randint(0, 3)
-        d = engine.distances(goal, True, t0).get(start)
+        d = state.distances(goal, True, t0).get(start)
         te = t0 + (d if d is not None else rng.randint(0, 3)) + rng.randint(0, 4)
         for with_goal in (True, False):
             g = goal if with_goal else None
-            cells = engine.window(agent, t0, te, g, None)
+            cells = window(state, agent, t0, te, g, None)
             brute = time_expanded(inst, start, g, t0, te, blocked)
             if cells is None:
                 assert with_goal and not brute, (text, t0, te)
@@ -500,14 +533,14 @@ def test_slack_windows_are_the_bounded_detours(seed: int) -> None:
         start, goal = rng.choice(vertices), rng.choice(vertices)
         text = graph + f"agent(1). start(1,{start}). goal(1,{goal}). makespan(30).\n"
         slack = rng.randint(0, 3)
-        engine, inst = engine_for(text, slack)
+        state, inst = state_for(text)
         agent = inst.agents[0]
         d = inst.distances_to(goal).get(start)
         if d is None:
             continue
         t0 = rng.randint(0, 3)
         te = t0 + d + rng.randint(0, 5)
-        cells = engine.window(agent, t0, te, goal, slack)
+        cells = window(state, agent, t0, te, goal, slack)
         deadline = min(te, t0 + d + slack)
         brute = time_expanded(inst, start, goal, t0, deadline)
         brute |= {(goal, t) for t in range(deadline, te + 1)}
@@ -519,24 +552,25 @@ def test_chain_facts_match_what_control_writes(hold_first: bool) -> None:
     """The hand-written chain facts above are the ones control.py writes."""
     text = ("grid(3,3). makespan(4). agent(1..3).\n"
             "start(1,(0,1)). goal(1,(2,1)). start(2,(1,0)). goal(2,(1,2)). start(3,(2,2)). goal(3,(0,0)).\n")
-    engine, inst = engine_for(text)
-    written: List[str] = []
-    engine.ground = lambda facts, parts: written.extend(facts.splitlines())  # type: ignore[assignment]
+    state, inst = state_for(text)
+    recorder = Recorder()
+    parts_of = PartsRegistry(recorder, state, vanish=False)  # type: ignore[arg-type]
+    written = recorder.written
     for a in inst.agents:
-        engine.end[a] = 4
+        state.end[a] = 4
     a1, a2, a3 = inst.agents
     hold_cells = {0: V(0, 1), 1: V(1, 1), 2: V(2, 1), 3: V(2, 1), 4: V(2, 1)}
     order = ["hold", "slot2", "slot3"] if hold_first else ["slot2", "hold", "slot3"]
     parts: List[Part] = []
     for what in order:
         if what == "hold":
-            engine.commit(a1, 0, hold_cells)
+            parts_of.commit(a1, 0, hold_cells)
             parts.append(("hold", 0, [cell(hold_cells[t]) for t in range(5)]))
         else:
             agent = a2 if what == "slot2" else a3
-            p = engine.slot(agent, 0, None)
-            window = {cell(v): iv for v, iv in engine.slots[p].cells.items()}
-            parts.append(("slot", p, str(agent), 0, 4, cell(inst.goal[agent]), window))
+            p = parts_of.slot(agent, 0, Bound(None, None))
+            cells = {cell(v): iv for v, iv in parts_of.slots[p].cells.items()}
+            parts.append(("slot", p, str(agent), 0, 4, cell(inst.goal[agent]), cells))
     chains = ("prev(", "xprev(", "hprev(", "hxprev(", "hold_prev(", "hold_xprev(", "hold_sprev(", "hold_sxprev(")
     ours = {line for line in chain_facts(parts).splitlines() if line}
     theirs = {line for line in written if line.startswith(chains)}

@@ -15,6 +15,7 @@ from clingo.symbol import Number, Symbol
 
 from conftest import (BIN, ROOT, OPTIMAL, SOLVED, UNSAT, control, grid_text, load_text, path_facts,
                       solve_and_validate)
+from dmapf import app
 from dmapf.instance import InputError
 from dmapf.result import read
 from dmapf.validate import validate
@@ -326,7 +327,7 @@ def test_events_at_time_zero_report_once(event: str) -> None:
 # -- online mode ---------------------------------------------------------------------------------
 
 def has_online() -> bool:
-    return any("--online" in action.option_strings for action in control.parser()._actions)
+    return any("--online" in action.option_strings for action in app.parser()._actions)
 
 
 @pytest.mark.skipif(not has_online(), reason="online mode not implemented")

@@ -16,7 +16,7 @@ from dmapf.validate import validate
 
 ROOT = Path(__file__).resolve().parents[1]
 DMAPF = [str(ROOT / ".venv" / "bin" / "dmapf")] if (ROOT / ".venv" / "bin" / "dmapf").exists() \
-    else [sys.executable, "-c", "import control; control.cli()"]
+    else [sys.executable, "-c", "from dmapf import app; app.cli()"]
 
 
 def run(args, **kw) -> subprocess.CompletedProcess:

@@ -4,7 +4,9 @@ from __future__ import annotations
 from collections import deque
 from pathlib import Path
 
-import control
+from dmapf import app
+from dmapf.options import Options
+from dmapf.state import arrival as arrival_time
 from dmapf.instance import load
 from dmapf.validate import validate
 
@@ -39,7 +41,7 @@ def solve(tmp_path: Path, text: str, **opts):
     path = tmp_path / "inst.lp"
     path.write_text(text)
     inst = load([str(path)])
-    res, code = control.run_text(text, control.Options(**opts))
+    res, code = app.solve_text(text, Options(**opts))
     assert code in (10, 30)
     assert validate(inst, res) == []
     return inst, res
@@ -49,7 +51,7 @@ def test_the_replanned_agent_takes_the_shortest_path(tmp_path: Path) -> None:
     inst, res = solve(tmp_path, SHORTEST)
     a = inst.agents[1]
     cells = res.plans[a]
-    arrival = control.arrival(cells, inst.goal[a])
+    arrival = arrival_time(cells, inst.goal[a])
     assert arrival == bfs_length(inst, inst.start[a], inst.goal[a])
     assert res.metrics["wander"] == 0
     assert res.metrics["soc"] == res.metrics["soc_lb"]

@@ -18,9 +18,12 @@ import clingo
 import pytest
 from clingo.symbol import Function, Number, Symbol
 
-from conftest import BIN, ROOT, control, grid_text, solve_and_validate
+from conftest import BIN, ROOT, grid_text, solve_and_validate
 from dmapf.instance import InputError, xy
+from dmapf.grounding import load_dl_theory
+from dmapf.result import Result
 from dmapf.retime import Timing
+from dmapf.state import route as plan_route
 
 FIGURE1 = ROOT / "instances" / "figure1.lp"
 RESOLVED = "the retime tier resolved the event"
@@ -32,10 +35,10 @@ def V(x: int, y: int) -> Symbol:
 
 
 def route(plan: Dict[int, Symbol], since: int = 0) -> List[Symbol]:
-    return control.route(plan, since)
+    return plan_route(plan, since)
 
 
-def retime(text: str, capsys, **opts) -> Tuple[control.Result, str]:
+def retime(text: str, capsys, **opts) -> Tuple[Result, str]:
     """Solve with ``--strategy retime --trace``; the result (validated) and the trace."""
     capsys.readouterr()
     res, _code = solve_and_validate(text, strategy="retime", trace=True, **opts)
@@ -199,7 +202,7 @@ def test_random_joins(capsys, seed: int) -> None:
 def dl_solve(facts: str, e: int = 1) -> Optional[Dict[str, int]]:
     """Ground ``retime(e)`` over ``facts`` and solve: the DL assignment or ``None``."""
     ctl = clingo.Control(["--warn=none"])
-    theory = control.load_dl_theory(ctl)
+    theory = load_dl_theory(ctl)
     ctl.add("facts", [], facts)
     ctl.ground([("facts", []), ("retime", [Number(e)])])
     theory.prepare(ctl)
@@ -280,7 +283,7 @@ def test_encoding_switched_off_after_the_event() -> None:
     """Released, ``retiming(e)`` switches every rule of the part off."""
     facts = "event_time(1,0). " + agent_facts(1, ["a", "b"], 4) + " " + agent_facts(2, ["b", "a"], 4)
     ctl = clingo.Control(["--warn=none"])
-    theory = control.load_dl_theory(ctl)
+    theory = load_dl_theory(ctl)
     ctl.add("facts", [], facts)
     ctl.ground([("facts", []), ("retime", [Number(1)])])
     theory.prepare(ctl)

@@ -1,0 +1,133 @@
+"""Events: what changes at one time, made from instance facts and online batches alike.
+
+An :class:`Event` gathers the changes of one time step: agents that join,
+leave, or get a new goal, and vertices that get blocked.  The instance's
+event facts (``join/2``, ``leave/2``, ``block/2``, ``retarget/3``) and the
+facts of an online batch both become events through :func:`add_fact`, the
+one place that knows the event predicates.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Dict, Iterable, List, Sequence, Tuple
+
+from clingo.symbol import Symbol, SymbolType
+
+from .instance import InputError, Instance, from_symbols
+
+Agent = Symbol
+Vertex = Symbol
+
+#: the event predicates and their arities (the time is the last argument)
+EVENT_SIGNATURES = {"join": 2, "leave": 2, "block": 2, "retarget": 3}
+#: the facts that introduce a new agent in an online batch
+AGENT_SIGNATURES = {"agent": 1, "start": 2, "goal": 2}
+
+
+@dataclass
+class Event:
+    """The changes at one time step."""
+
+    time: int
+    joins: List[Agent] = field(default_factory=list)
+    leaves: List[Agent] = field(default_factory=list)
+    blocks: List[Vertex] = field(default_factory=list)
+    retargets: List[Tuple[Agent, Vertex]] = field(default_factory=list)
+    #: agents whose input path must be replanned at t=0 (it stops short of
+    #: its goal, or, under --repair, it collides with an earlier path)
+    replan: List[Agent] = field(default_factory=list)
+
+    def describe(self) -> str:
+        """One line for the trace."""
+        def names(agents: Iterable[Agent]) -> str:
+            return "{" + ",".join(str(a) for a in sorted(agents)) + "}"
+        return (f"join {names(self.joins)}, leave {names(self.leaves)}, block {len(self.blocks)} cells, "
+                f"retarget {names(a for a, _ in self.retargets)}")
+
+
+def add_fact(events: Dict[int, Event], fact: Symbol) -> None:
+    """Add one event fact to the events by time."""
+    time = fact.arguments[-1].number
+    ev = events.setdefault(time, Event(time))
+    first = fact.arguments[0]
+    if fact.name == "join":
+        ev.joins.append(first)
+    elif fact.name == "leave":
+        ev.leaves.append(first)
+    elif fact.name == "block":
+        ev.blocks.append(first)
+    else:
+        ev.retargets.append((first, fact.arguments[1]))
+
+
+def instance_facts(inst: Instance) -> List[Symbol]:
+    """The instance's event facts, as symbols, in a deterministic order."""
+    from clingo.symbol import Function, Number
+    out = [Function("join", [a, Number(t)]) for a, t in sorted(inst.joins.items())]
+    out += [Function("leave", [a, Number(t)]) for a, t in sorted(inst.leaves.items())]
+    out += [Function("block", [v, Number(t)]) for v, t in inst.blocks]
+    out += [Function("retarget", [a, v, Number(t)]) for a, v, t in inst.retargets]
+    return out
+
+
+def of_instance(inst: Instance, planned_first: bool) -> Tuple[Event, Dict[int, Event]]:
+    """The instance's events: the changes before the team is planned, and the rest.
+
+    With existing plans (``planned_first`` False) the agents without a path
+    or with ``join(A,0)`` join at t=0, and every event fact is an event.
+    Without (plain MAPF first), changes at t=0 hold before the team is
+    planned, and every ``join/2`` arrives as an event (README "Phases").
+    """
+    before = Event(0)
+    events: Dict[int, Event] = {}
+    if not planned_first:
+        events[0] = Event(0, joins=[a for a in inst.agents if a not in inst.paths and inst.join_time(a) == 0])
+    for fact in instance_facts(inst):
+        time = fact.arguments[-1].number
+        if planned_first and time == 0 and fact.name != "join":
+            add_fact({0: before}, fact)
+        elif not planned_first and fact.name == "join" and time == 0:
+            continue  # already among the t=0 joiners
+        else:
+            add_fact(events, fact)
+    return before, events
+
+
+def of_batch(symbols: Sequence[Symbol], inst: Instance, last: int) -> Tuple[Instance, Dict[int, Event]]:
+    """An online batch: its new agents (as an instance) and its events by time.
+
+    A batch may introduce agents (``agent/start/goal`` with ``join/2``) and
+    hold ``leave/2``, ``block/2``, ``retarget/3`` facts, all at times no
+    earlier than ``last``, the last event processed.
+    """
+    fresh = from_symbols([s for s in symbols if s.name in AGENT_SIGNATURES])
+    for a in fresh.agents:
+        if a in inst.start:
+            raise InputError(f"agent({a}): agent {a} exists already")
+        if a not in fresh.start or a not in fresh.goal:
+            raise InputError(f"agent({a}): a new agent needs start/2 and goal/2")
+        for v in (fresh.start[a], fresh.goal[a]):
+            if v not in inst.adj:
+                raise InputError(f"agent({a}): {v} is not a vertex")
+    events: Dict[int, Event] = {}
+    for sym in symbols:
+        if sym.name in AGENT_SIGNATURES:
+            continue
+        if EVENT_SIGNATURES.get(sym.name) != len(sym.arguments):
+            raise InputError(f"{sym}: not an event fact (agent/1, start/2, goal/2, join/2, "
+                             f"leave/2, block/2, retarget/3)")
+        when = sym.arguments[-1]
+        if when.type != SymbolType.Number:
+            raise InputError(f"{sym}: the time {when} is not an integer")
+        if when.number < last:
+            raise InputError(f"{sym}: time {when.number} is before the last event time {last}")
+        agent = sym.arguments[0] if sym.name != "block" else None
+        if agent is not None and agent not in inst.start and agent not in fresh.start:
+            raise InputError(f"{sym}: unknown agent {agent}")
+        if sym.name == "join":
+            fresh.joins[agent] = when.number
+        add_fact(events, sym)
+    for a in fresh.agents:
+        if a not in fresh.joins:
+            raise InputError(f"agent({a}): a new agent needs join/2")
+    return fresh, events

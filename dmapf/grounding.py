@@ -1,0 +1,178 @@
+"""The one clingo Control of a run: program parts, externals, solve calls.
+
+:class:`Grounder` owns the :class:`clingo.Control`.  It adds every piece of
+facts as a fresh, uniquely named part and grounds it together with the
+encoding parts it instantiates (``slot(p)``, ``hold(j)``, ...); it keeps the
+truth value of every external it assigned; and it runs solve calls
+asynchronously, so that a :class:`Stopper` (time limit or signal) is
+honoured while clasp searches.  A rebuild of the Control is simply a new
+:class:`Grounder`.
+"""
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass, field
+from typing import Any, Dict, List, Optional, Sequence, Tuple
+
+import clingo
+import clingo.ast
+from clingo.symbol import Symbol
+
+from .instance import Instance
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+#: the encodings, in the order main.lp includes them
+ENCODINGS = [os.path.join(HERE, "..", "encodings", name)
+             for name in ("input.lp", "agent.lp", "conflict.lp", "strategy.lp", "output.lp")]
+RETIME_ENCODING = os.path.join(HERE, "..", "encodings", "retime.lp")
+
+
+class Stopped(Exception):
+    """The time limit or a signal stopped the run."""
+
+
+class Stopper:
+    """A time limit and a stop flag (set by a signal handler), checked everywhere."""
+
+    def __init__(self, time_limit: Optional[float] = None) -> None:
+        self.started = time.monotonic()
+        self.deadline = None if time_limit is None else self.started + time_limit
+        self.flag = False
+
+    def requested(self) -> bool:
+        """Whether the run should stop now."""
+        return self.flag or (self.deadline is not None and time.monotonic() > self.deadline)
+
+    def check(self) -> None:
+        """Raise :class:`Stopped` if the run should stop."""
+        if self.requested():
+            raise Stopped()
+
+
+@dataclass
+class Outcome:
+    """What one solve call returned."""
+
+    sat: Optional[bool]
+    atoms: List[Symbol] = field(default_factory=list)
+    proven: bool = False
+    cost: List[int] = field(default_factory=list)
+    #: the clingo-dl assignment of the model (retime tier): variable -> value
+    dl: Dict[str, int] = field(default_factory=dict)
+
+
+def graph_facts(inst: Instance) -> str:
+    """The graph and makespan of an instance as facts (input.lp derives the rest)."""
+    lines = [f"makespan({inst.makespan})."]
+    if inst.grid is not None:
+        lines.append(f"grid({inst.grid[0]},{inst.grid[1]}).")
+        lines.extend(f"obstacle({v})." for v in sorted(inst.obstacles))
+    else:
+        lines.extend(f"vertex({v})." for v in inst.vertices)
+        lines.extend(f"edge({u},{v})." for u in inst.vertices for v in inst.adj[u])
+    return "\n".join(lines)
+
+
+def load_dl_theory(ctl: clingo.Control) -> Any:
+    """Register clingo-dl with ``ctl`` and add encodings/retime.lp, rewritten."""
+    from clingodl import ClingoDLTheory
+    theory = ClingoDLTheory()
+    theory.register(ctl)
+    with clingo.ast.ProgramBuilder(ctl) as builder:
+        clingo.ast.parse_files([RETIME_ENCODING], lambda stm: theory.rewrite_ast(stm, builder.add))
+    return theory
+
+
+class Grounder:
+    """One Control with the encodings and the graph grounded (``base``)."""
+
+    def __init__(self, inst: Instance, stopper: Stopper, retime: bool = False,
+                 args: Sequence[str] = (), ctl: Optional[clingo.Control] = None) -> None:
+        self.stopper = stopper
+        #: a Control made by clingo's application (with its options), or a new one
+        self.ctl = ctl if ctl is not None else clingo.Control(["--warn=none", *args])
+        for path in ENCODINGS:
+            self.ctl.load(path)
+        self.theory = load_dl_theory(self.ctl) if retime else None
+        self.nparts = 0
+        self.externals: Dict[Symbol, bool] = {}
+        self.ground_ms = 0
+        self.solve_ms = 0
+        self.solve_calls = 0
+        self.ground(graph_facts(inst), [("base", [])])
+
+    def ground(self, facts: str, parts: List[Tuple[str, Sequence[Symbol]]]) -> int:
+        """Add ``facts`` as a fresh part and ground it with ``parts``; its number."""
+        self.stopper.check()
+        started = time.monotonic()
+        number = self.nparts
+        name = f"data_{number}"
+        self.nparts += 1
+        self.ctl.add(name, [], facts)
+        self.ctl.ground([(name, [])] + list(parts))
+        if self.theory is not None:
+            self.theory.prepare(self.ctl)
+        self.ground_ms += int((time.monotonic() - started) * 1000)
+        return number
+
+    def declare(self, sym: Symbol) -> None:
+        """Record an external that a grounded part declared (false until assigned)."""
+        self.externals[sym] = False
+
+    def set(self, sym: Symbol, value: bool) -> None:
+        """Assign an external, only if its value changes."""
+        if self.externals.get(sym, False) != value:
+            self.ctl.assign_external(sym, value)
+            self.externals[sym] = value
+
+    def free(self, sym: Symbol) -> None:
+        """Make an external free, so that solve assumptions can decide it.
+
+        An external that is false (the default) is fixed: assuming it true
+        would make every call unsatisfiable.  A free ``query(T)`` or
+        ``limit(R,K)`` only adds constraints, so the solver leaves it
+        false unless an assumption makes it true.
+        """
+        self.ctl.assign_external(sym, None)
+
+    def release(self, sym: Symbol) -> None:
+        """Release an external for good (it becomes false)."""
+        if sym in self.externals:
+            self.ctl.release_external(sym)
+            del self.externals[sym]
+
+    def solve(self, assumptions: Sequence[Tuple[Symbol, bool]], optimize: bool,
+              budget: Optional[int] = None) -> Outcome:
+        """One solve call; ``budget`` bounds conflicts (deterministically)."""
+        self.stopper.check()
+        conf = self.ctl.configuration.solve
+        conf.opt_mode = "opt" if optimize else "ignore"
+        conf.solve_limit = str(budget) if budget else "umax,umax"
+        outcome = Outcome(sat=None)
+
+        def on_model(model: clingo.Model) -> None:
+            if self.theory is not None:
+                self.theory.on_model(model)
+                outcome.dl = {str(sym): value for sym, value in self.theory.assignment(model.thread_id)}
+            outcome.atoms = model.symbols(shown=True)
+            outcome.cost = list(model.cost)
+            outcome.proven = model.optimality_proven
+
+        started = time.monotonic()
+        self.solve_calls += 1
+        with self.ctl.solve(assumptions=list(assumptions), on_model=on_model, async_=True) as handle:
+            while not handle.wait(0.05):
+                if self.stopper.requested():
+                    handle.cancel()
+                    break
+            res = handle.get()
+        self.solve_ms += int((time.monotonic() - started) * 1000)
+        if res.interrupted and self.stopper.requested():
+            raise Stopped()
+        if res.satisfiable:
+            outcome.sat = True
+            outcome.proven = outcome.proven or res.exhausted or not optimize
+        elif res.unsatisfiable:
+            outcome.sat = False
+        return outcome

@@ -1,0 +1,50 @@
+"""dmapf's own options, shared by the method, the grounding and the application.
+
+clingo's options (``-t``, ``--stats``, ``--rand-freq``, ...) go to the
+Control; these are the method's.  :class:`Options` is a plain dataclass so
+that the library API, the command line and ``clingo main.lp`` build it alike.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Optional
+
+#: the strategies of :mod:`control`
+STRATEGIES = ("conflict", "enumerate", "replan-all", "min-change", "retime")
+#: how the initial team of a plain instance is planned
+INITIAL = ("batches", "joint")
+
+#: exit codes (clingo's 10/20/30, plus 1 for a stop and 65 for invalid input)
+EXIT_SOLVED, EXIT_UNSAT, EXIT_OPTIMAL, EXIT_INTERRUPTED = 10, 20, 30, 1
+
+
+@dataclass
+class Options:
+    """The method's options; the README's option table documents each."""
+
+    strategy: str = "conflict"
+    out: Optional[str] = None
+    trace: bool = False
+    on_goal: str = "stay"
+    horizon: str = "absolute"
+    quality: str = "soc"
+    #: the detour bound: steps beyond the shortest arrival (None: no bound)
+    slack: Optional[int] = 4
+    #: the corridor: cells within this distance of one shortest route
+    #: (None: every cell the detour bound allows); grows with the bound
+    corridor: Optional[int] = 2
+    soc_budget: int = 20000
+    expand_budget: int = 200000
+    repair: bool = False
+    time_limit: Optional[float] = None
+    online: bool = False
+    #: plain MAPF: ``batches`` inserts the team batch by batch with the
+    #: method itself; ``joint`` plans everyone together (smallest horizon)
+    initial: str = "batches"
+    #: agents per batch of ``--initial batches``
+    batch: int = 8
+    #: ``joint``: find the smallest horizon (True) or plan to the makespan
+    #: directly, like the seed's first answer set (the Table-1 generator)
+    smallest_horizon: bool = True
+    #: keep a copy of every plan at each step 3a in the event log (tests)
+    snapshots: bool = False

@@ -1,0 +1,268 @@
+"""Grounding bookkeeping: slots, plan versions and the links between them.
+
+A *slot* (``slot(p)`` of agent.lp) replans one agent from one event time;
+a *plan version* (``hold(j)``) is one plan as facts, switched by the
+external ``fixed(j)``.  :class:`Parts` grounds each lazily and at most once,
+writes their chain links (:mod:`dmapf.chains`), and sets the externals that
+make a solve call replan exactly the conflict set:
+
+* ``candidate(P)``: slot P takes part (the paper's conflictSet);
+* ``fixed(J)``: plan version J is kept (the paper's nonConflictSet);
+* ``current(P,J)``: slot P, when not replanned, follows version J;
+* ``limit(R,K)``, ``query(T)``: free externals, decided by assumptions.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Dict, Iterable, List, Optional, Set, Tuple
+
+from clingo.symbol import Function, Number, Symbol
+
+from . import chains
+from .grounding import Grounder, Outcome
+from .state import Bound, Cells, State, Window, stays
+
+Agent = Symbol
+
+
+@dataclass
+class Slot:
+    """One grounded planning part: ``agent`` replanned from ``t0``."""
+
+    id: int
+    agent: Agent
+    t0: int
+    cells: Window
+    positions: int
+
+
+def ext(name: str, *args: int) -> Symbol:
+    """The external ``name(args)``."""
+    return Function(name, [Number(a) for a in args])
+
+
+class Parts:
+    """The slots and plan versions grounded in one :class:`Grounder`."""
+
+    def __init__(self, grounder: Grounder, state: State, vanish: bool) -> None:
+        self.g = grounder
+        self.state = state
+        self.vanish = vanish
+        self.slots: List[Slot] = []
+        self._slot_cache: Dict[Tuple, int] = {}
+        #: plan version id -> (agent, cells)
+        self.holds: List[Tuple[Agent, Cells]] = []
+        #: the version each agent follows
+        self.version: Dict[Agent, int] = {}
+        self.slot_chains = chains.Chains()
+        self.hold_chains = chains.Chains()
+        self.keeps: Set[Tuple[int, int]] = set()
+        self._released_keeps: Set[Tuple[int, int]] = set()
+        self._checks: Set[int] = set()
+        self._budgets: Set[Tuple[int, int]] = set()
+        self.rounds = 0
+        self._str: Dict[Symbol, str] = {}
+
+    def s(self, sym: Symbol) -> str:
+        """``str(sym)``, cached (vertex terms are printed many times)."""
+        text = self._str.get(sym)
+        if text is None:
+            text = self._str[sym] = str(sym)
+        return text
+
+    @property
+    def size(self) -> int:
+        """Slots and plan versions grounded so far."""
+        return len(self.slots) + len(self.holds)
+
+    # -- slots ---------------------------------------------------------------
+    def slot(self, agent: Agent, t0: int, bound: Bound) -> Optional[int]:
+        """The slot replanning ``agent`` from ``t0`` (grounded on first use)."""
+        state = self.state
+        key = (agent, t0, state.end[agent], state.goal.get(agent), bound, len(state.blocked_at(t0)))
+        cached = self._slot_cache.get(key)
+        if cached is not None and self._fits(self.slots[cached], agent, t0):
+            return cached
+        cells = state.window(agent, t0, bound)
+        if cells is None:
+            return None
+        p = len(self.slots)
+        self.slots.append(Slot(p, agent, t0, cells, sum(hi - lo + 1 for lo, hi in cells.values())))
+        self._slot_cache[key] = p
+        self.g.ground(self._slot_facts(p, agent, t0, cells), [("slot", [Number(p)])])
+        self.g.declare(ext("candidate", p))
+        self.g.declare(ext("penalize", p))
+        return p
+
+    def _fits(self, slot: Slot, agent: Agent, t0: int) -> bool:
+        """Whether the agent's current plan lies inside a cached slot's window."""
+        te = self.state.end[agent]
+        return all(v in slot.cells and slot.cells[v][0] <= t <= slot.cells[v][1]
+                   for t, v in self.state.plan.get(agent, {}).items() if t0 <= t <= te)
+
+    def _slot_facts(self, p: int, agent: Agent, t0: int, cells: Window) -> str:
+        """The facts of slot ``p`` (agent.lp's input) with its chain links."""
+        s, te, goal = self.s, self.state.end[agent], self.state.goal.get(agent)
+        lines = [f"slot({p},{s(agent)},{t0},{te})."]
+        if goal is not None:
+            lines.append(f"slot_goal({p},{s(goal)}).")
+            if self.vanish:
+                lines.append(f"vanish({p}).")
+        for v, (lo, hi) in cells.items():
+            sv = s(v)
+            lines.append(f"reach({p},{sv},{lo},{hi}).")
+            chains.links(lines, p, v, sv, lo, hi, t0, te, self.slot_chains, self.hold_chains,
+                         chains.SLOT_LINKS, t0)
+        return "\n".join(lines)
+
+    # -- plan versions -----------------------------------------------------------
+    def _new_hold(self, agent: Agent, cells: Cells) -> int:
+        """Ground a plan version of ``agent`` with the given cells."""
+        j = len(self.holds)
+        self.holds.append((agent, cells))
+        s = self.s
+        lines = [f"hold({j},{s(v)},{t})." for t, v in sorted(cells.items())]
+        if cells:
+            first, last = min(cells), max(cells)
+            for v, lo, hi in stays(cells):
+                chains.links(lines, j, v, s(v), lo, hi, first, last, self.hold_chains, self.slot_chains,
+                             chains.HOLD_LINKS, first)
+        self.g.ground("\n".join(lines), [("hold", [Number(j)])])
+        self.g.declare(ext("fixed", j))
+        return j
+
+    def commit(self, agent: Agent, t0: int, cells: Cells, fixed: bool = True) -> None:
+        """Make ``cells`` (times >= t0) the agent's plan, as a new version.
+
+        An unchanged plan keeps its version, so nothing is grounded for it.
+        """
+        state = self.state
+        old = self.version.get(agent)
+        plan = {t: v for t, v in state.plan.get(agent, {}).items() if t < t0}
+        plan.update(cells)
+        state.plan[agent] = plan
+        future = {t: v for t, v in plan.items() if t >= t0}
+        if old is not None and future == {t: v for t, v in self.holds[old][1].items() if t >= t0}:
+            self.g.set(ext("fixed", old), fixed)
+            return
+        j = self._new_hold(agent, future)
+        self.drop_version(agent)
+        self.version[agent] = j
+        self.g.set(ext("fixed", j), fixed)
+
+    def drop_version(self, agent: Agent) -> None:
+        """The agent follows no plan version any more (it left, or stopped)."""
+        if agent in self.version:
+            self.g.release(ext("fixed", self.version.pop(agent)))
+
+    # -- links, budgets, horizons ----------------------------------------------
+    def _keep(self, p: int, j: int) -> Symbol:
+        """Link slot ``p`` to plan version ``j`` (ground the link once)."""
+        if (p, j) not in self.keeps and (p, j) not in self._released_keeps:
+            self.g.ground("", [("keep", [Number(p), Number(j)])])
+            self.keeps.add((p, j))
+            self.g.declare(ext("current", p, j))
+        return ext("current", p, j)
+
+    def budget(self, slots: Iterable[int]) -> int:
+        """A new round of step 3a over ``slots``: its ``member/2`` facts; the round."""
+        self.rounds += 1
+        self.g.ground("\n".join(f"member({self.rounds},{p})." for p in slots), [])
+        return self.rounds
+
+    def limit(self, r: int, k: int) -> Symbol:
+        """The assumption ``limit(r,k)``: at most k of round r replanned."""
+        if (r, k) not in self._budgets:
+            self.g.ground("", [("budget", [Number(r), Number(k)])])
+            self._budgets.add((r, k))
+            self.g.free(ext("limit", r, k))
+        return ext("limit", r, k)
+
+    def query(self, h: int) -> Symbol:
+        """The assumption ``query(h)`` of ``check(h)`` (grounded once)."""
+        if h not in self._checks:
+            self.g.ground("", [("check", [Number(h)])])
+            self._checks.add(h)
+            self.g.free(ext("query", h))
+        return ext("query", h)
+
+    # -- one solve call's set-up and its reading ---------------------------------
+    def activate(self, slots: Dict[Agent, int], nc: Iterable[Agent]) -> None:
+        """Make exactly ``slots`` candidates and the plans of ``nc`` fixed."""
+        active = set(slots.values())
+        for p in range(len(self.slots)):
+            sym = ext("candidate", p)
+            if sym in self.g.externals:
+                self.g.set(sym, p in active)
+        fixed_versions = {self.version[a] for a in nc if a in self.version}
+        for j in self.version.values():
+            self.g.set(ext("fixed", j), j in fixed_versions)
+        links = {(p, self.version[a]) for a, p in slots.items() if a in self.version}
+        for p, j in list(self.keeps):
+            if (p, j) not in links:
+                self.g.set(ext("current", p, j), False)
+        for p, j in links:
+            self.g.set(self._keep(p, j), True)
+
+    def extract(self, outcome: Outcome, slots: Dict[Agent, int]) -> Dict[Agent, Cells]:
+        """The plan of every slot's agent in a model."""
+        by_slot = {p: a for a, p in slots.items()}
+        plans: Dict[Agent, Cells] = {a: {} for a in slots}
+        for sym in outcome.atoms:
+            if sym.name == "at":
+                p = sym.arguments[0].number
+                if p in by_slot:
+                    plans[by_slot[p]][sym.arguments[2].number] = sym.arguments[1]
+        return plans
+
+    def hits(self, outcome: Outcome, slots: Dict[Agent, int]) -> Tuple[Set[Agent], Set[Agent]]:
+        """The model's own collisions (step 3c): the slots' agents that collide
+        with fixed plans, and the agents whose fixed plans they hit.
+
+        ``hit(P,X,T)`` names a slot and ``hit_h(J,X,T)`` a plan version, with
+        the place X (a vertex, or ``swap(U,V)`` for a crossing) where they
+        collide; whichever part was grounded later derives it.  The other
+        side of each collision is the part that occupies that place then:
+        a fixed version's facts, or the slot's own atoms in the model.
+        """
+        by_slot = {p: a for a, p in slots.items()}
+        places: Set[Tuple[Symbol, int]] = set()
+        collided: Set[Agent] = set()
+        struck: Set[Agent] = set()
+        for sym in outcome.atoms:
+            if sym.name == "hit" and len(sym.arguments) == 3:
+                collided.add(by_slot[sym.arguments[0].number])
+                places.add((sym.arguments[1], sym.arguments[2].number))
+            elif sym.name == "hit_h" and len(sym.arguments) == 3:
+                struck.add(self.holds[sym.arguments[0].number][0])
+                places.add((sym.arguments[1], sym.arguments[2].number))
+        if places:
+            plans = self.extract(outcome, slots)
+            for agent, cells in plans.items():
+                if any(_occupies(cells, x, t) for x, t in places):
+                    collided.add(agent)
+            for agent, j in self.version.items():
+                if self.g.externals.get(ext("fixed", j)) and agent not in slots and \
+                        any(_occupies(self.holds[j][1], x, t) for x, t in places):
+                    struck.add(agent)
+        return collided, struck
+
+    def release_event(self, t: int) -> None:
+        """Release what the event at ``t`` needed and no later event will."""
+        for slot in self.slots:
+            if slot.t0 <= t:
+                self.g.release(ext("candidate", slot.id))
+                self.g.release(ext("penalize", slot.id))
+        for p, j in list(self.keeps):
+            if self.slots[p].t0 <= t:
+                self.g.release(ext("current", p, j))
+                self.keeps.discard((p, j))
+                self._released_keeps.add((p, j))
+
+
+def _occupies(cells: Cells, place: Symbol, t: int) -> bool:
+    """Whether a plan is at vertex ``place`` at ``t``, or crosses edge ``swap(U,V)`` at ``t``."""
+    if place.name == "swap" and len(place.arguments) == 2:
+        u, v = place.arguments
+        return (cells.get(t - 1), cells.get(t)) in ((u, v), (v, u))
+    return cells.get(t) == place
