@@ -1,6 +1,8 @@
 """Tests of :mod:`dmapf.render` and :mod:`dmapf.visualizer` on hand-made results."""
 from __future__ import annotations
 
+import gc
+import weakref
 import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import Dict, Tuple
@@ -230,3 +232,64 @@ def test_cli_errors(example, tmp_path: Path, capsys: pytest.CaptureFixture) -> N
     assert "dmapf: invalid input: cannot read result file" in capsys.readouterr().err
     assert render.main([str(inst_file), str(res_file), "--gif", str(tmp_path / "x.png")]) == EXIT_INVALID
     assert "must end in .gif" in capsys.readouterr().err
+
+
+# -- the GIF, frame by frame --------------------------------------------------------
+
+def _frames(count: int, alive: list, seen: list):
+    """``count`` 'P' frames (a moving square, some repeated), recording how many
+    earlier frames are still alive when each new one is made."""
+    from PIL import Image
+    palette = Image.new("P", (1, 1))
+    palette.putpalette([0, 0, 0, 255, 255, 255, 200, 30, 30] + [0] * (3 * 252))
+    for i in range(count):
+        gc.collect()
+        seen.append(sum(ref() is not None for ref in alive))
+        im = Image.new("P", (40, 30), 1)
+        im.putpalette(palette.getpalette())
+        x = 3 * (i // 2)  # every frame is shown twice: the writer merges the repeats
+        im.paste(2, (x, 10, x + 6, 16))
+        alive.append(weakref.ref(im))
+        yield im, 50
+
+
+def test_write_gif_streams_frames(tmp_path: Path) -> None:
+    """write_gif holds at most the previous frame; the file decodes to the frames."""
+    from PIL import Image
+    alive: list = []  # weak references to every frame made
+    seen: list = []
+    palette = Image.new("P", (1, 1))
+    palette.putpalette([0, 0, 0, 255, 255, 255, 200, 30, 30] + [0] * (3 * 252))
+    out = tmp_path / "stream.gif"
+    render.write_gif(str(out), palette, _frames(20, alive, seen))
+    assert max(seen) <= 2, seen
+    with Image.open(out) as gif:
+        assert gif.n_frames == 10  # repeated frames merged
+        for i in range(gif.n_frames):
+            gif.seek(i)
+            rgb = gif.convert("RGB")
+            assert rgb.getpixel((3 * i + 2, 12)) == (200, 30, 30)
+            assert rgb.getpixel((0, 0)) == (255, 255, 255)
+            if i:
+                assert rgb.getpixel((3 * i - 1, 12)) == (255, 255, 255)  # the square moved on
+            assert gif.info.get("duration") == 100
+
+
+def test_svg_clock_and_legend_apart(tmp_path: Path) -> None:
+    """On a narrow map the clock and the legend have rows of their own."""
+    path = tmp_path / "narrow.lp"
+    path.write_text("grid(2,2). makespan(2). agent(1). start(1,(0,0)). goal(1,(1,1)).\n")
+    res = Result(status="solved", plans={Number(1): {0: xy(0, 0), 1: xy(1, 0), 2: xy(1, 1)}})
+    root = ET.fromstring(render.animation_svg(load([str(path)]), res))
+    texts = root.findall("{http://www.w3.org/2000/svg}text")
+    clock = [float(t.get("y")) for t in texts if (t.text or "").startswith("t = ")]
+    legend = [float(t.get("y")) for t in texts if "halo" in (t.text or "")]
+    assert clock and legend and min(legend) - max(clock) >= 14
+
+
+def test_cli_html(example, tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    _inst, _res, inst_file, res_file = example
+    page = tmp_path / "v.html"
+    assert render.main([str(inst_file), str(res_file), "--html", str(page)]) == 0
+    assert page.read_text().startswith("<!DOCTYPE html>")
+    assert str(page.resolve()) in capsys.readouterr().out
