@@ -610,6 +610,7 @@ class _SvgAnimation:
     dur: str
 
     def __call__(self, attr: str, values: List[str], mode: str) -> str:
+        """An ``<animate>`` of ``attr`` through ``values`` (``discrete`` or ``linear``)."""
         return (f'<animate attributeName="{attr}" values="{";".join(values)}" dur="{self.dur}"'
                 f' calcMode="{mode}" repeatCount="indefinite"/>')
 

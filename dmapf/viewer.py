@@ -139,6 +139,7 @@ def free_runs(lay: render.Layout) -> List[int]:
 
 
 def _html_escape(text: str) -> str:
+    """``text`` safe inside HTML text and attributes."""
     return text.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;").replace('"', "&quot;")
 
 

@@ -70,6 +70,7 @@ def one_reference_plan(text: str) -> Optional[Dict[Symbol, Dict[int, Symbol]]]:
     found: Dict[Symbol, Dict[int, Symbol]] = {}
 
     def on_model(model: clingo.Model) -> None:
+        """Keep the plan of the model."""
         for s in model.symbols(shown=True):
             found.setdefault(s.arguments[0], {})[s.arguments[1].number] = s.arguments[2]
 
@@ -236,6 +237,7 @@ def check_valid(inst: Instance, plans: Plans, kept: Dict[Symbol, Dict[int, Symbo
 
 @pytest.mark.parametrize("seed", range(12))
 def test_same_plans(seed: int) -> None:
+    """On a random tiny instance both encodings have exactly the same plans."""
     rng = random.Random(seed)
     text, planned, kept = random_case(rng)
     inst = load_text(text)

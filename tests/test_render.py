@@ -5,7 +5,7 @@ import gc
 import weakref
 import xml.etree.ElementTree as ET
 from pathlib import Path
-from typing import Dict, Tuple
+from typing import Dict, Iterator, Tuple
 
 import pytest
 from clingo.symbol import Number
@@ -236,7 +236,7 @@ def test_cli_errors(example, tmp_path: Path, capsys: pytest.CaptureFixture) -> N
 
 # -- the GIF, frame by frame --------------------------------------------------------
 
-def _frames(count: int, alive: list, seen: list):
+def _frames(count: int, alive: list, seen: list) -> Iterator[Tuple["Image.Image", int]]:
     """``count`` 'P' frames (a moving square, some repeated), recording how many
     earlier frames are still alive when each new one is made."""
     from PIL import Image
@@ -287,7 +287,9 @@ def test_svg_clock_and_legend_apart(tmp_path: Path) -> None:
     assert clock and legend and min(legend) - max(clock) >= 14
 
 
-def test_cli_html(example, tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+def test_cli_html(example: Tuple[Instance, Result, Path, Path], tmp_path: Path,
+                  capsys: pytest.CaptureFixture) -> None:
+    """``--html`` writes the viewer page and prints its path."""
     _inst, _res, inst_file, res_file = example
     page = tmp_path / "v.html"
     assert render.main([str(inst_file), str(res_file), "--html", str(page)]) == 0

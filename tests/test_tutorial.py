@@ -193,6 +193,7 @@ EXAMPLES = all_examples()
 @pytest.mark.parametrize("lesson,index,command,expected", EXAMPLES,
                          ids=[f"{name}#{i}" for name, i, _c, _e in EXAMPLES])
 def test_command(workspace: Path, lesson: str, index: int, command: str, expected: str) -> None:
+    """One command of a lesson prints what the lesson says it prints."""
     bins = [BIN]
     if NO_PYTHON in (TUTORIAL / lesson).read_text():
         bins = [workspace / "plain-bin", BIN]

@@ -24,9 +24,11 @@ import pytest
 from clingo.symbol import Number, Symbol
 
 from conftest import ROOT, load_text, solve_and_validate
-from dmapf import viewer
+from dmapf import render, viewer
 from dmapf.instance import Instance
 from dmapf.result import Result, write
+
+Stream = Tuple[Instance, Result, Path]
 
 #: join at 2, a block at 5 on agent 1's route, agent 3 leaves after 9
 STREAM = """\
@@ -56,7 +58,7 @@ needs_chromium = pytest.mark.skipif(chromium() is None, reason="no chromium bina
 
 
 @pytest.fixture(scope="module")
-def stream(tmp_path_factory: pytest.TempPathFactory) -> Tuple[Instance, Result, Path]:
+def stream(tmp_path_factory: pytest.TempPathFactory) -> Stream:
     """The solved (and validated) stream, and its viewer page."""
     res, _code = solve_and_validate(STREAM, expect="solved")
     inst = load_text(STREAM)
@@ -89,7 +91,8 @@ def decode(runs: List[int], length: int) -> List[int]:
 
 # -- data ---------------------------------------------------------------------------
 
-def test_embedded_plans(stream) -> None:
+def test_embedded_plans(stream: Stream) -> None:
+    """The run-length encoded cells decode to the plans, absences included."""
     inst, res, _page = stream
     data = viewer.viewer_data(inst, res)
     width, horizon = data["w"], data["T"]
@@ -101,7 +104,8 @@ def test_embedded_plans(stream) -> None:
             assert (None if c < 0 else [c % width, c // width]) == want, (a["id"], t)
 
 
-def test_free_cells_and_events(stream) -> None:
+def test_free_cells_and_events(stream: Stream) -> None:
+    """The map's run lengths, the timeline's events and the blocks."""
     inst, res, _page = stream
     data = viewer.viewer_data(inst, res)
     runs, free = data["free"], []
@@ -134,12 +138,12 @@ def test_frozen_prefix_and_delay() -> None:
     assert [(e["t"], e["text"]) for e in delays] == [(1, "agent 1 delayed (same route)")]
 
 
-def _layout(inst: Instance):
-    from dmapf import render
+def _layout(inst: Instance) -> render.Layout:
+    """The drawing layout of an instance."""
     return render.layout(inst)
 
 
-def test_stream_frozen_prefix(stream) -> None:
+def test_stream_frozen_prefix(stream: Stream) -> None:
     """Agents replanned at a later event have a frozen prefix up to that event."""
     inst, res, _page = stream
     data = viewer.viewer_data(inst, res)
@@ -151,7 +155,8 @@ def test_stream_frozen_prefix(stream) -> None:
             assert a["f"] == -1
 
 
-def test_page_is_self_contained(stream) -> None:
+def test_page_is_self_contained(stream: Stream) -> None:
+    """No network: nothing is loaded from elsewhere; the data parses."""
     _inst, _res, page = stream
     text = page.read_text()
     assert text.startswith("<!DOCTYPE html>") and "<canvas" in text
@@ -162,7 +167,7 @@ def test_page_is_self_contained(stream) -> None:
     assert json.loads(payload.group(1))["T"] >= 9
 
 
-def test_html_without_matplotlib(stream, tmp_path: Path) -> None:
+def test_html_without_matplotlib(stream: Stream, tmp_path: Path) -> None:
     """``dmapf-render --html`` works where matplotlib cannot be imported."""
     inst, res, _page = stream
     (tmp_path / "inst.lp").write_text(STREAM)
@@ -190,7 +195,7 @@ def drawn(page: Path, fragment: str, tmp_path: Path) -> dict:
 
 
 @needs_chromium
-def test_browser_positions(stream, tmp_path: Path) -> None:
+def test_browser_positions(stream: Stream, tmp_path: Path) -> None:
     """At t=6 (after the join, during the block) every agent is drawn where its plan says."""
     inst, res, page = stream
     state = drawn(page, "t=6", tmp_path)
@@ -199,7 +204,7 @@ def test_browser_positions(stream, tmp_path: Path) -> None:
 
 
 @needs_chromium
-def test_browser_steps(stream, tmp_path: Path) -> None:
+def test_browser_steps(stream: Stream, tmp_path: Path) -> None:
     """The step buttons: from t=8 two steps forward is t=10 (agent 3 has left)."""
     inst, res, page = stream
     state = drawn(page, "t=8&step=2", tmp_path)
