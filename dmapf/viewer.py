@@ -35,7 +35,7 @@ For tests and measurements the page exposes ``window.dmapfViewer``
 drawn positions as JSON in ``<pre id="dmapf-state">`` whenever it is not
 playing.  The URL fragment ``#t=5`` opens at time 5, ``&step=N`` then
 presses the step button N times (negative: back), ``&paths=changed`` (or
-``all``) shows those paths, ``&pin=ID`` pins an agent, and ``#bench=N``
+``new``, ``all``) shows those paths, ``&pin=ID`` pins an agent, and ``#bench=N``
 times N steps and reports ``loadMs``/``stepMs`` in the state.
 """
 from __future__ import annotations
@@ -295,7 +295,8 @@ TEMPLATE = r"""<!DOCTYPE html>
     <section><h2>Agent</h2><div id="details">Hover over an agent to see its path; click to pin it.</div></section>
     <section><h2>Show</h2>
       <div class="row"><label>paths <select id="paths">
-        <option value="hover">hovered / pinned</option><option value="changed">changed agents</option><option value="all">all agents</option>
+        <option value="hover">hovered / pinned</option><option value="changed">changed agents</option>
+        <option value="new">new and changed agents</option><option value="all">all agents</option>
       </select></label></div>
       <div class="row"><label><input type="checkbox" id="dim"> dim unchanged agents</label></div>
       <div class="row"><label><input type="checkbox" id="goals"> goals</label></div>
@@ -334,7 +335,7 @@ TEMPLATE = r"""<!DOCTYPE html>
 
   // -- state --------------------------------------------------------------------
   let time = 0, playing = false, speed = 2, lastTick = 0, hover = -1, pinned = -1, cell = 10, drawn = {};
-  let bench = null;
+  let bench = null, paths = [];
   const mapCanvas = $("map"), ctx = mapCanvas.getContext("2d");
   const base = document.createElement("canvas");
 
@@ -354,6 +355,7 @@ TEMPLATE = r"""<!DOCTYPE html>
     for (let y = 0; y < H; y++) for (let x = 0; x < W; x++)
       if (free[y * W + x]) b.fillRect(x * cell, y * cell, cell - gap, cell - gap);
     ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
+    paths = [];
     const tl = $("timeline");
     tl.width = tl.clientWidth * dpr; tl.height = 64 * dpr;
     tl.getContext("2d").setTransform(dpr, 0, 0, dpr, 0, 0);
@@ -373,26 +375,27 @@ TEMPLATE = r"""<!DOCTYPE html>
   function center(c, a) { const x = c % W, dx = a ? a.dx : 0, dy = a ? a.dy : 0;
     return [(x + 0.5 + dx) * cell, ((c - x) / W + 0.5 + dy) * cell]; }
 
-  function drawPath(a, bold) {
-    let lastT = -1, pts = [];
-    for (let t = 0; t <= T; t++) if (a.pos[t] >= 0) { pts.push([t, a.pos[t]]); lastT = t; }
-    if (!pts.length) return;
-    const lw = Math.max(1.5, cell * (bold ? 0.22 : 0.14));
-    function stroke(from, to, style, dash) {
-      ctx.beginPath(); let started = false, prev = -1;
-      for (const [t, c] of pts) {
-        if (t < from || t > to || c === prev) continue;
-        const [x, y] = center(c, a);
-        if (started) ctx.lineTo(x, y); else { ctx.moveTo(x, y); started = true; }
-        prev = c;
-      }
-      ctx.strokeStyle = style; ctx.lineWidth = lw; ctx.setLineDash(dash); ctx.lineJoin = "round"; ctx.lineCap = "round";
-      ctx.stroke(); ctx.setLineDash([]);
+  // each agent's path as two Path2D objects (frozen prefix, the rest), built once per layout
+  function pathOf(a) {
+    if (paths[a.index]) return paths[a.index];
+    const pts = [];  // [x, y, t] where the agent enters a new cell
+    for (let t = 0, prev = -1; t <= T; t++) {
+      const c = a.pos[t];
+      if (c >= 0 && c !== prev) { const [x, y] = center(c, a); pts.push([x, y, t]); }
+      if (c >= 0) prev = c;
     }
-    if (a.frozen >= 0) {
-      stroke(0, a.frozen, FROZEN, [lw * 1.6, lw * 1.4]);
-      stroke(a.frozen, lastT, a.color, []);
-    } else stroke(0, lastT, a.color, []);
+    const frozen = new Path2D(), rest = new Path2D();
+    const cut = pts.filter((p) => p[2] <= a.frozen).length;  // pts[cut - 1]: where it stood at the freeze
+    pts.slice(0, cut).forEach((p, i) => (i ? frozen.lineTo(p[0], p[1]) : frozen.moveTo(p[0], p[1])));
+    pts.slice(Math.max(0, cut - 1)).forEach((p, i) => (i ? rest.lineTo(p[0], p[1]) : rest.moveTo(p[0], p[1])));
+    return (paths[a.index] = {frozen: frozen, rest: rest});
+  }
+
+  function drawPath(a, bold) {
+    const lw = Math.max(1.5, cell * (bold ? 0.22 : 0.14)), p = pathOf(a);
+    ctx.lineJoin = "round"; ctx.lineCap = "round"; ctx.lineWidth = lw;
+    if (a.frozen >= 0) { ctx.strokeStyle = FROZEN; ctx.setLineDash([lw * 1.6, lw * 1.4]); ctx.stroke(p.frozen); ctx.setLineDash([]); }
+    ctx.strokeStyle = a.color; ctx.stroke(p.rest);
     if (a.start >= 0) { const [x, y] = center(a.start, a); const s = cell * 0.32;
       ctx.strokeStyle = a.color; ctx.lineWidth = Math.max(1, cell * 0.1); ctx.strokeRect(x - s, y - s, 2 * s, 2 * s); }
     if (a.goal >= 0) drawGoal(a, 1);
@@ -414,7 +417,8 @@ TEMPLATE = r"""<!DOCTYPE html>
       ctx.beginPath(); ctx.moveTo(x - s, y - s); ctx.lineTo(x + s, y + s); ctx.moveTo(x + s, y - s); ctx.lineTo(x - s, y + s); ctx.stroke(); }
     if ($("goals").checked) for (const a of agents) if (a.goal >= 0) drawGoal(a, 0.45);
     const mode = $("paths").value;
-    for (const a of agents) if (mode === "all" || (mode === "changed" && (a.changed || a.kind))) drawPath(a, false);
+    for (const a of agents)
+      if (mode === "all" || (mode === "changed" && a.changed) || (mode === "new" && (a.changed || a.kind))) drawPath(a, false);
     for (const i of [pinned, hover]) if (i >= 0) drawPath(agents[i], true);
     drawAgents();
     $("clock").textContent = "t = " + (Number.isInteger(time) ? time : time.toFixed(1)) + " / " + T;

@@ -226,6 +226,20 @@ def test_quoted_encodings(path: Path) -> None:
             assert rest.strip() in source, f"{path.name}: the quote of {found.group(1)} is out of date"
 
 
+def test_glossary_names_exist() -> None:
+    """Every predicate the glossary names for the production encodings occurs in them."""
+    encodings = "".join(p.read_text() for p in (ROOT / "encodings").glob("*.lp"))
+    table = (TUTORIAL / "README.md").read_text().split("## Glossary", 1)[1].split("\n## ", 1)[0]
+    rows = [line.split("|") for line in table.splitlines() if line.startswith("| ") and "---" not in line]
+    names = set()
+    for cells in rows[1:]:  # the first row is the header
+        for span in re.findall(r"`([^`]+)`", cells[3]):
+            names |= set(re.findall(r"([a-z_]\w*)\s*[(/]", span))
+    assert len(names) > 20, names
+    missing = sorted(n for n in names if not re.search(rf"\b{n}\s*[(/]", encodings))
+    assert not missing, f"glossary names not in encodings/*.lp: {missing}"
+
+
 def test_no_python_lessons_have_no_scripts() -> None:
     """The lessons marked no-python use only .lp files without #script."""
     for path in LESSONS:
