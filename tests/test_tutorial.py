@@ -7,7 +7,8 @@ block.  A line ``...`` in an expected output stands for any number of
 lines.  Commands run with ``bash`` in a scratch directory that links
 ``docs``, ``encodings`` and ``instances`` of the project, with
 ``.venv/bin`` first on ``PATH`` (``clingo``, ``dmapf``, ...); stdout and
-stderr are merged.  Both sides are normalised by :func:`normalise` (the one
+stderr are merged.  A ``dmapf`` command also writes its result (the test
+adds ``--out FILE`` if the command has none), which must pass the validator.  Both sides are normalised by :func:`normalise` (the one
 place to update when an output format changes).
 
 A lesson that contains the marker ``<!-- test: no-python -->`` is run a
@@ -22,6 +23,7 @@ from __future__ import annotations
 
 import os
 import re
+import shlex
 import subprocess
 import sys
 from pathlib import Path
@@ -30,6 +32,9 @@ from typing import Iterator, List, Optional, Sequence, Tuple
 import pytest
 
 from conftest import BIN, ROOT
+from dmapf.instance import load
+from dmapf.result import read
+from dmapf.validate import validate
 
 TUTORIAL = ROOT / "docs" / "tutorial"
 LESSONS = sorted(TUTORIAL.glob("[0-9][0-9]-*.md"))
@@ -187,6 +192,20 @@ def run(command: str, cwd: Path, path_first: Sequence[Path]) -> str:
     return proc.stdout
 
 
+def check_result(command: str, cwd: Path, result: Path) -> None:
+    """The plans of a lesson's ``dmapf`` run pass the validator.
+
+    The test adds ``--out FILE`` to a command that has none; the instance
+    files are the command's ``.lp`` arguments other than the ``--out`` file.
+    """
+    words = shlex.split(command)[1:]
+    files = [w for i, w in enumerate(words) if w.endswith(".lp") and (i == 0 or words[i - 1] != "--out")]
+    options = {k: words[words.index(f"--{k.replace('_', '-')}") + 1]
+               for k in ("on_goal", "horizon") if f"--{k.replace('_', '-')}" in words}
+    problems = validate(load([str(cwd / f) for f in files]), read(str(result)), **options)
+    assert problems == [], f"$ {command}: invalid result\n" + "\n".join(problems)
+
+
 EXAMPLES = all_examples()
 
 
@@ -197,7 +216,15 @@ def test_command(workspace: Path, lesson: str, index: int, command: str, expecte
     bins = [BIN]
     if NO_PYTHON in (TUTORIAL / lesson).read_text():
         bins = [workspace / "plain-bin", BIN]
-    actual = run(command, workspace, bins)
+    words = shlex.split(command)
+    if is_dmapf(command) and "--out" in words:
+        result = workspace / words[words.index("--out") + 1]
+        actual = run(command, workspace, bins)
+    else:
+        result = workspace / f"validate-{lesson}-{index}.lp"
+        actual = run(f"{command} --out {result}" if is_dmapf(command) else command, workspace, bins)
+    if is_dmapf(command):
+        check_result(command, workspace, result)
     assert matches(command, expected, actual), (
         f"{lesson}, command {index}: $ {command}\n--- expected (normalised)\n"
         + "\n".join(normalise(command, expected)) + "\n--- actual (normalised)\n"
