@@ -76,11 +76,19 @@ Point = Tuple[float, float]
 TRANSPARENT = 255
 
 
+class MissingPlotting(Exception):
+    """matplotlib (or pillow) is not installed; only ``--png`` and ``--gif`` need it."""
+
+
 def _pyplot() -> Any:
     """matplotlib's pyplot with the Agg backend, imported on first use."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        import PIL  # noqa: F401  (the GIF writer)
+    except ImportError as err:
+        raise MissingPlotting(f"--png and --gif need matplotlib and pillow ({err}); --html and --svg do not")
     return plt
 
 
@@ -248,6 +256,7 @@ def _title(inst: Instance, res: Result, new: Set[Symbol]) -> str:
 
 def render_static(inst: Instance, res: Result, path_png: str) -> None:
     """Write a PNG of the map with every agent's path (see the module docstring)."""
+    _pyplot()  # a clear error if matplotlib is missing
     from matplotlib import patheffects
     lay = layout(inst)
     _check_cells(res, lay)
@@ -360,6 +369,7 @@ def render_animation(inst: Instance, res: Result, path: str, fps: int = 8, frame
 def _render_gif(inst: Instance, res: Result, path: str, fps: int, frames_per_step: int) -> None:
     """The GIF: one palette from a few frames, then every frame drawn and
     written in turn (see :class:`_GifScene` and :func:`write_gif`)."""
+    _pyplot()  # a clear error if matplotlib is missing
     scene = _gif_scene(inst, res, frames_per_step)
     try:
         palette = scene.palette()
@@ -686,6 +696,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     except OSError as err:
         print(f"dmapf: cannot write {err.filename}: {err.strerror}", file=sys.stderr)
         return 73
+    except MissingPlotting as err:
+        print(f"dmapf: {err}", file=sys.stderr)
+        return 69
     for name in written:
         print(os.path.abspath(name))
     return 0

@@ -168,17 +168,23 @@ def test_page_is_self_contained(stream: Stream) -> None:
 
 
 def test_html_without_matplotlib(stream: Stream, tmp_path: Path) -> None:
-    """``dmapf-render --html`` works where matplotlib cannot be imported."""
-    inst, res, _page = stream
+    """``dmapf-render --html`` works where matplotlib cannot be imported; ``--png`` says why not."""
+    _inst, res, _page = stream
     (tmp_path / "inst.lp").write_text(STREAM)
     write(str(tmp_path / "res.lp"), res)
-    code = ("import sys; sys.modules['matplotlib'] = None\n"
-            "from dmapf import render\n"
-            f"sys.exit(render.main([{str(tmp_path / 'inst.lp')!r}, {str(tmp_path / 'res.lp')!r},"
-            f" '--html', {str(tmp_path / 'v.html')!r}]))\n")
-    proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=120)
+
+    def run(option: str, name: str) -> subprocess.CompletedProcess:
+        code = ("import sys; sys.modules['matplotlib'] = None\n"
+                "from dmapf import render\n"
+                f"sys.exit(render.main([{str(tmp_path / 'inst.lp')!r}, {str(tmp_path / 'res.lp')!r},"
+                f" {option!r}, {str(tmp_path / name)!r}]))\n")
+        return subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=120)
+
+    proc = run("--html", "v.html")
     assert proc.returncode == 0, proc.stderr
     assert (tmp_path / "v.html").read_text().startswith("<!DOCTYPE html>")
+    proc = run("--png", "v.png")
+    assert proc.returncode == 69 and "--png and --gif need matplotlib" in proc.stderr, proc.stderr
 
 
 # -- in a real browser --------------------------------------------------------------------
