@@ -280,7 +280,8 @@ def run_child(cmd: Sequence[str], kill_after: float, stdout_path: str, stderr_pa
     return Outcome(code, wall, rss, killed)
 
 
-def validate_files(instance: str, result_path: str) -> Tuple[object, List[str]]:
+def validate_files(instance: str, result_path: str, on_goal: str = "stay",
+                   horizon: str = "absolute") -> Tuple[object, List[str]]:
     """Read a result and validate it against its instance (as dmapf-validate does)."""
     from dmapf.checks import check
     from dmapf.instance import load
@@ -288,9 +289,9 @@ def validate_files(instance: str, result_path: str) -> Tuple[object, List[str]]:
     from dmapf.validate import validate
 
     inst = load([instance])
-    check(inst, repair=True)
+    check(inst, on_goal=on_goal, horizon=horizon, repair=True)
     res = read(result_path)
-    return res, validate(inst, res)
+    return res, validate(inst, res, on_goal=on_goal, horizon=horizon)
 
 
 def run_strategy(row: Row, instance: str, strategy: str, limit: float, workdir: str,
@@ -353,13 +354,13 @@ def read_csv(path: str) -> List[Dict[str, str]]:
         return [dict(r) for r in csv.DictReader(handle)]
 
 
-def write_csv(path: str, records: Iterable[Mapping[str, str]]) -> None:
+def write_csv(path: str, records: Iterable[Mapping[str, str]], columns: Sequence[str] = COLUMNS) -> None:
     """(Re)write a results CSV with the current columns, atomically."""
     directory = os.path.dirname(os.path.abspath(path))
     os.makedirs(directory, exist_ok=True)
     handle, tmp = tempfile.mkstemp(prefix=".bench-", suffix=".csv", dir=directory)
     with os.fdopen(handle, "w", newline="") as out:
-        writer = csv.DictWriter(out, fieldnames=COLUMNS, extrasaction="ignore", restval="")
+        writer = csv.DictWriter(out, fieldnames=list(columns), extrasaction="ignore", restval="")
         writer.writeheader()
         for rec in records:
             writer.writerow(rec)
@@ -367,10 +368,10 @@ def write_csv(path: str, records: Iterable[Mapping[str, str]]) -> None:
     os.replace(tmp, path)
 
 
-def append_csv(path: str, rec: Mapping[str, str]) -> None:
+def append_csv(path: str, rec: Mapping[str, str], columns: Sequence[str] = COLUMNS) -> None:
     """Append one record (the file exists with the current header)."""
     with open(path, "a", newline="") as out:
-        csv.DictWriter(out, fieldnames=COLUMNS, extrasaction="ignore", restval="").writerow(rec)
+        csv.DictWriter(out, fieldnames=list(columns), extrasaction="ignore", restval="").writerow(rec)
         out.flush()
         os.fsync(out.fileno())
 
