@@ -7,7 +7,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 EXAMPLE ?= instances/figure2.lp
 
-.PHONY: setup run test test-fast bench bench-quick render clean
+.PHONY: setup run test test-fast bench bench-quick bench-scale render clean
 
 setup: $(STAMP)
 
@@ -35,6 +35,10 @@ bench: setup
 
 bench-quick: setup
 	$(BIN)/dmapf-bench run --quick --out bench-results/quick.csv --plot bench-results/quick.png
+
+# issue 14: MovingAI maps with hundreds of agents; needs ../shared/benchmarks; LaCAM3 side by side if $LACAM3 is set
+bench-scale: setup
+	$(BIN)/dmapf-bench-scale --out bench-results/scale.csv --plot bench-results/scale.png
 
 render: setup
 	mkdir -p out
