@@ -21,8 +21,10 @@ contract* strictly:
   (no plan) or ``unreachable`` (a plan from its join time up to an event
   time, where it stood when its goal became unreachable; never complete);
 - ``changed/1``, ``event_result/4`` and the countable metrics (``agents``,
-  ``changed``, ``unplaced``, ``moves``, ``soc``, ``makespan``, ``soc_lb <=
-  soc``, ``changed = rerouted + delayed``) agree with the plans.
+  ``changed``, ``unplaced``, ``moves``, ``soc``, ``makespan``, ``changed =
+  rerouted + delayed``) agree with the plans.  (``soc_lb`` is not checked: as
+  the README defines it, it may exceed ``soc`` for an agent replanned while
+  it already stood at its goal.)
 """
 from __future__ import annotations
 
@@ -252,8 +254,6 @@ def _metric_problems(inst: Instance, res: Result, rules: _Rules) -> List[str]:
     for name in ("agents", "changed", "unplaced", "moves", "soc", "makespan"):
         if name in metrics and metrics[name] != counted[name]:
             problems.append(f"metric({name},{metrics[name]}): the result has {counted[name]}")
-    if "soc" in metrics and metrics.get("soc_lb", 0) > metrics["soc"]:
-        problems.append(f"metric(soc_lb,{metrics['soc_lb']}): above metric(soc,{metrics['soc']})")
     if all(name in metrics for name in ("changed", "rerouted", "delayed")) \
             and metrics["changed"] != metrics["rerouted"] + metrics["delayed"]:
         problems.append(f"metric(changed,{metrics['changed']}): not metric(rerouted,{metrics['rerouted']}) "

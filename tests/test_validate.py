@@ -1,18 +1,23 @@
 """Tests of the independent plan checker :mod:`dmapf.validate`."""
 from __future__ import annotations
 
+import functools
 import os
 import subprocess
 import sys
 from pathlib import Path
-from typing import Dict, Sequence, Tuple
+from typing import Callable, Dict, List, NamedTuple, Optional, Sequence, Tuple
 
 import pytest
 from clingo.symbol import Function, Number, String, Symbol
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
+
+from conftest import grid_text, load_text, solve_and_validate
 
 from dmapf.instance import EXIT_INVALID, Instance, load, xy
-from dmapf.result import Result, ResultSyntaxError, decode, parse, write
-from dmapf.validate import check_frozen, frozen_until, validate
+from dmapf.result import Result, ResultSyntaxError, decode, from_symbols, parse, write
+from dmapf.validate import STATUSES, check_frozen, event_times, frozen_until, validate
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -633,7 +638,6 @@ def test_unsolved_event_in_an_unsolved_result(tmp_path: Path) -> None:
     ("metric(moves,5)", "the result has 4"),
     ("metric(soc,5)", "the result has 4"),
     ("metric(makespan,4)", "the result has 2"),
-    ("metric(soc_lb,5)", "above metric(soc,4)"),
     ("metric(rerouted,1)", "not metric(rerouted,1) + metric(delayed,0)"),
     ("meta(version,1)", "the value 1 is not a string"),
     ("meta(\"version\",\"1\")", "the name \"version\" is not a constant"),
@@ -646,10 +650,14 @@ def test_metric_and_meta_invalid(tmp_path: Path, fact: str, problem: str) -> Non
         assert problems == [f"metric(changed,0): {problem}"]
     elif name == "changed":
         assert problems == [f"{fact}: {problem}", "metric(changed,1): not metric(rerouted,0) + metric(delayed,0)"]
-    elif name == "soc_lb":
-        assert problems == [f"metric(soc_lb,5): {problem}"]
     else:
         assert problems == [f"{fact}: {problem}"]
+
+
+def test_soc_lb_is_not_bounded_by_soc(tmp_path: Path) -> None:
+    # as defined, soc_lb counts the time until an agent is replanned even if it stood at its goal
+    text = VALID + METRICS.replace("metric(soc_lb,4)", "metric(soc_lb,9)")
+    assert check_text(tmp_path, text) == []
 
 
 def test_two_values_of_a_metric_or_meta(tmp_path: Path) -> None:
@@ -815,3 +823,273 @@ def test_cli_result_from_a_pipe(tmp_path: Path) -> None:
 def test_cli_result_is_a_directory(tmp_path: Path) -> None:
     inst = write_bytes(tmp_path, "inst.lp", BASE.encode())
     assert_invalid_input(run_cli(inst, str(tmp_path)), f"cannot read result file {tmp_path}: Is a directory")
+
+
+# -- mutations of valid results (hypothesis) -----------------------------------------------
+
+#: small instances with the options dmapf solves them under: solved, with events, existing
+#: paths, an unplaced and an unreachable agent, vanish, relative horizon
+MUTATION_BASES: Dict[str, Tuple[str, Dict[str, str]]] = {
+    "plain": (grid_text(3, 3, {1: ((0, 0), (2, 2)), 2: ((2, 0), (0, 2)), 3: ((0, 2), (2, 0))}, 6), {}),
+    "join": (grid_text(4, 4, {1: ((0, 0), (3, 3)), 2: ((3, 0), (0, 3)), 3: ((0, 3), (3, 0))}, 10,
+                       extra="join(3,3)."), {}),
+    "paths": (grid_text(4, 2, {1: ((0, 0), (3, 0)), 2: ((3, 1), (0, 1))}, 7,
+                        paths={1: {t: f"({t},0)" for t in range(4)}, 2: {t: f"({3 - t},1)" for t in range(4)}},
+                        extra="retarget(1,(2,1),3). block((1,0),4)."), {}),
+    "unplaced": (grid_text(3, 2, {1: ((0, 0), (1, 0)), 2: ((1, 0), (2, 0))}, 5, extra="join(2,2)."), {}),
+    "unreachable": (grid_text(4, 3, {1: ((0, 0), (3, 0)), 2: ((0, 2), (3, 2))}, 8, extra="block((3,0),2)."), {}),
+    "vanish": (grid_text(4, 3, {1: ((0, 0), (3, 0)), 2: ((0, 0), (3, 0)), 3: ((3, 2), (0, 2))}, 12,
+                         extra="join(2,2). leave(3,4)."), {"on_goal": "vanish"}),
+    "relative": (grid_text(4, 3, {1: ((0, 0), (3, 2)), 2: ((3, 2), (0, 0))}, 6, extra="join(2,4)."),
+                 {"horizon": "relative"}),
+}
+
+
+class Base(NamedTuple):
+    """A valid result of dmapf as a file would hold it."""
+
+    inst: Instance
+    opts: Dict[str, str]
+    res: Result
+
+
+@functools.lru_cache(maxsize=None)
+def mutation_base(name: str) -> Base:
+    """Solve a :data:`MUTATION_BASES` instance with dmapf and read its result back from text."""
+    text, opts = MUTATION_BASES[name]
+    res, _code = solve_and_validate(text, **opts)
+    return Base(load_text(text), opts, parse(res.text()))
+
+
+@pytest.mark.parametrize("name", sorted(MUTATION_BASES))
+def test_mutation_bases_are_valid_files(name: str) -> None:
+    base = mutation_base(name)
+    expected = {"unplaced": "unsolved", "unreachable": "unsolved"}.get(name, "solved")
+    assert base.res.status == expected
+    assert validate(base.inst, base.res, **base.opts) == []
+
+
+Facts = List[Symbol]
+#: a mutation: from a base, its facts and a draw function, the mutated facts and a text every
+#: rejection must contain; ``None`` if it does not apply to the base
+Mutation = Callable[[Base, Facts, Callable], Optional[Tuple[Facts, str]]]
+
+
+def fact(name: str, *args: object) -> Symbol:
+    """A fact with integer, string-named-constant or symbol arguments."""
+    def term(arg: object) -> Symbol:
+        if isinstance(arg, int):
+            return Number(arg)
+        return Function(arg) if isinstance(arg, str) else arg  # type: ignore[return-value]
+    return Function(name, [term(a) for a in args])
+
+
+def steps(res: Result) -> List[Tuple[Symbol, int, Symbol]]:
+    """Every ``(agent, time, vertex)`` of the plans, in order."""
+    return [(a, t, v) for a in sorted(res.plans) for t, v in sorted(res.plans[a].items())]
+
+
+def complete_agents(base: Base) -> List[Symbol]:
+    """The agents with a plan that are named neither unplaced nor unreachable."""
+    return [a for a in sorted(base.res.plans) if a not in base.res.unplaced and a not in base.res.unreachable]
+
+
+def insert(facts: Facts, new: Symbol, draw: Callable) -> Facts:
+    """``facts`` with ``new`` at a drawn position."""
+    at = draw(st.integers(0, len(facts)))
+    return facts[:at] + [new] + facts[at:]
+
+
+def replace(facts: Facts, old: Symbol, new: Optional[Symbol]) -> Facts:
+    """``facts`` with ``old`` replaced by ``new`` (or removed)."""
+    return [new if f == old else f for f in facts if f != old or new is not None]
+
+
+def m_second_vertex(base: Base, facts: Facts, draw: Callable) -> Optional[Tuple[Facts, str]]:
+    agent, time, vertex = draw(st.sampled_from(steps(base.res)))
+    other = draw(st.sampled_from([v for v in base.inst.vertices if v != vertex] + [Function("nowhere")]))
+    return insert(facts, fact("plan", agent, time, other), draw), "is on two vertices"
+
+
+def m_drop_middle(base: Base, facts: Facts, draw: Callable) -> Optional[Tuple[Facts, str]]:
+    inner = [(a, t, v) for a, t, v in steps(base.res) if min(base.res.plans[a]) < t < max(base.res.plans[a])]
+    if not inner:
+        return None
+    agent, time, vertex = draw(st.sampled_from(inner))
+    return replace(facts, fact("plan", agent, time, vertex), None), f"missing step at t={time}"
+
+
+def m_drop_last(base: Base, facts: Facts, draw: Callable) -> Optional[Tuple[Facts, str]]:
+    agent = draw(st.sampled_from(complete_agents(base)))
+    time = max(base.res.plans[agent])
+    drop = fact("plan", agent, time, base.res.plans[agent][time])
+    return replace(facts, drop, None), f"agent {agent}: "
+
+
+def m_jump(base: Base, facts: Facts, draw: Callable) -> Optional[Tuple[Facts, str]]:
+    inst, plans = base.inst, base.res.plans
+    moves = [(a, t, v, w) for a, t, v in steps(base.res) if t - 1 in plans[a]
+             for w in inst.vertices if w != plans[a][t - 1] and not inst.has_edge(plans[a][t - 1], w)]
+    agent, time, vertex, other = draw(st.sampled_from(moves))
+    return (replace(facts, fact("plan", agent, time, vertex), fact("plan", agent, time, other)),
+            f"jump from {plans[agent][time - 1]} to {other} at t={time}")
+
+
+def m_wrong_start(base: Base, facts: Facts, draw: Callable) -> Optional[Tuple[Facts, str]]:
+    agent = draw(st.sampled_from(sorted(base.res.plans)))
+    time = min(base.res.plans[agent])
+    other = draw(st.sampled_from([v for v in base.inst.vertices if v != base.inst.start[agent]]))
+    old = fact("plan", agent, time, base.res.plans[agent][time])
+    return replace(facts, old, fact("plan", agent, time, other)), f"not at its start {base.inst.start[agent]}"
+
+
+def m_vertex_conflict(base: Base, facts: Facts, draw: Callable) -> Optional[Tuple[Facts, str]]:
+    plans = base.res.plans
+    pairs = [(a, b, t) for a in plans for b in plans if a != b for t in plans[a] if t in plans[b]]
+    if not pairs:
+        return None
+    a, b, time = draw(st.sampled_from(sorted(pairs)))
+    old = fact("plan", b, time, plans[b][time])
+    return replace(facts, old, fact("plan", b, time, plans[a][time])), f"vertex conflict"
+
+
+def m_second_status(base: Base, facts: Facts, draw: Callable) -> Optional[Tuple[Facts, str]]:
+    status = draw(st.sampled_from([s for s in STATUSES if s != base.res.status]))
+    return insert(facts, fact("status", status), draw), "a second status/1 fact"
+
+
+def m_flip_status(base: Base, facts: Facts, draw: Callable) -> Optional[Tuple[Facts, str]]:
+    now = base.res.status
+    new = "unsolved" if now == "solved" else "solved"
+    return replace(facts, fact("status", now), fact("status", new)), "status"
+
+
+def m_bad_status(base: Base, facts: Facts, draw: Callable) -> Optional[Tuple[Facts, str]]:
+    value = draw(st.sampled_from([Function("maybe"), Function("unsat"), String("solved"), Number(1),
+                                  Function("solved", [Number(1)])]))
+    return replace(facts, fact("status", base.res.status), Function("status", [value])), "is not one of"
+
+
+def m_drop_status(base: Base, facts: Facts, draw: Callable) -> Optional[Tuple[Facts, str]]:
+    return replace(facts, fact("status", base.res.status), None), "no status/1 fact"
+
+
+def m_name_planned(base: Base, facts: Facts, draw: Callable) -> Optional[Tuple[Facts, str]]:
+    agent = draw(st.sampled_from(complete_agents(base)))
+    what = draw(st.sampled_from(["unplaced", "unreachable"]))
+    return insert(facts, fact(what, agent), draw), f"agent {agent}: "
+
+
+def m_unknown_agent(base: Base, facts: Facts, draw: Callable) -> Optional[Tuple[Facts, str]]:
+    what = draw(st.sampled_from(["plan", "changed", "unplaced", "unreachable"]))
+    agent = draw(st.sampled_from([Number(99), Function("ghost"), Function("", [Number(1)])]))
+    new = fact("plan", agent, 0, base.inst.vertices[0]) if what == "plan" else fact(what, agent)
+    return insert(facts, new, draw), f"agent {agent}: not an agent of the instance"
+
+
+def m_bad_time(base: Base, facts: Facts, draw: Callable) -> Optional[Tuple[Facts, str]]:
+    agent, time, vertex = draw(st.sampled_from(steps(base.res)))
+    limit = base.inst.makespan + (base.inst.join_time(agent) if base.opts.get("horizon") == "relative" else 0)
+    kind = draw(st.sampled_from(["name", "string", "tuple", "negative", "late"]))
+    if kind in ("negative", "late"):
+        new_time = -draw(st.integers(1, 5)) if kind == "negative" else limit + draw(st.integers(1, 5))
+        return insert(facts, fact("plan", agent, new_time, vertex), draw), f"agent {agent}: "
+    bad = {"name": Function("t"), "string": String(str(time)), "tuple": Function("", [Number(time)])}[kind]
+    return insert(facts, Function("plan", [agent, bad, vertex]), draw), "is not an integer"
+
+
+def m_bad_event(base: Base, facts: Facts, draw: Callable) -> Optional[Tuple[Facts, str]]:
+    kind = draw(st.sampled_from(["type", "status", "time", "negative", "twice"]))
+    t0 = base.res.events[0][0] if base.res.events else 0
+    if kind == "type":
+        index = draw(st.sampled_from([0, 2, 3]))
+        args: List[object] = [t0, "solved", 0, 1]
+        args[index] = draw(st.sampled_from([Function("x"), String("1"), Function("", [Number(1)])]))
+        return insert(facts, fact("event_result", *args), draw), "is not an integer"
+    if kind == "status":
+        return insert(facts, fact("event_result", t0, "maybe", 0, 1), draw), "is not one of"
+    if kind == "time":
+        late = max(event_times(base.inst)) + draw(st.integers(1, 5))
+        return insert(facts, fact("event_result", late, "solved", 0, 1), draw), "is not an event time"
+    if kind == "negative":
+        return insert(facts, fact("event_result", t0, "solved", -1, 1), draw), "a negative count"
+    t, status, changed, ms = base.res.events[0]
+    return insert(facts, fact("event_result", t, status, changed, ms + 1), draw), "event_result/4 facts for"
+
+
+def m_bad_metric(base: Base, facts: Facts, draw: Callable) -> Optional[Tuple[Facts, str]]:
+    name = draw(st.sampled_from(["agents", "changed", "unplaced", "moves", "soc", "makespan"]))
+    value = base.res.metrics[name]
+    kind = draw(st.sampled_from(["off", "type", "twice"]))
+    old = fact("metric", name, value)
+    if kind == "off":
+        return replace(facts, old, fact("metric", name, value + draw(st.sampled_from([-2, -1, 1, 3])))), name
+    if kind == "type":
+        return replace(facts, old, fact("metric", name, String(str(value)))), "is not an integer"
+    return insert(facts, fact("metric", name, value + 1), draw), f"a second value of metric {name}"
+
+
+def m_unknown_fact(base: Base, facts: Facts, draw: Callable) -> Optional[Tuple[Facts, str]]:
+    new = draw(st.sampled_from([fact("foo", 1), fact("plan", 1, 2), fact("status"), fact("at", 1, 0, 0),
+                                fact("metric", "soc"), fact("event_result", 0, "solved", 0),
+                                Function("status", [Function("solved")], False)]))
+    return insert(facts, new, draw), "not a fact of the result contract"
+
+
+def m_toggle_changed(base: Base, facts: Facts, draw: Callable) -> Optional[Tuple[Facts, str]]:
+    agents = [a for a in complete_agents(base) if a in base.inst.paths]
+    if not agents:
+        return None
+    agent = draw(st.sampled_from(agents))
+    if agent in base.res.changed:
+        return replace(facts, fact("changed", agent), None), "changed/1 is missing"
+    return insert(facts, fact("changed", agent), draw), "changed/1 is given"
+
+
+MUTATIONS: List[Mutation] = [
+    m_second_vertex, m_drop_middle, m_drop_last, m_jump, m_wrong_start, m_vertex_conflict, m_second_status,
+    m_flip_status, m_bad_status, m_drop_status, m_name_planned, m_unknown_agent, m_bad_time, m_bad_event,
+    m_bad_metric, m_unknown_fact, m_toggle_changed,
+]
+MUTATION_SETTINGS = settings(max_examples=400, deadline=None, derandomize=True, database=None,
+                             suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
+
+
+@MUTATION_SETTINGS
+@given(data=st.data())
+def test_every_mutation_that_breaks_the_contract_is_rejected(data: st.DataObject) -> None:
+    base = mutation_base(data.draw(st.sampled_from(sorted(MUTATION_BASES)), label="base"))
+    mutation = data.draw(st.sampled_from(MUTATIONS), label="mutation")
+    mutated = mutation(base, list(base.res.facts), data.draw)
+    assume(mutated is not None)
+    facts, expected = mutated  # type: ignore[misc]
+    # as a printed model's symbols, and as a file's text (which the reader may refuse outright)
+    problems = validate(base.inst, from_symbols(facts), **base.opts)
+    assert any(expected in p for p in problems), (mutation.__name__, expected, problems)
+    text = "".join(f"{f}.\n" for f in facts)
+    try:
+        assert validate(base.inst, parse(text), **base.opts) == problems
+    except ResultSyntaxError:
+        assert not all(f.positive for f in facts)
+
+
+#: characters a hostile edit may insert: the punctuation of ASP and of the result facts
+EDIT_CHARS = st.sampled_from(list("(),.-;:%*#\"\\ \n\t0123456789aAzZ_'{}=+&|@~\x00\xff\u00e9\ufeff"))
+
+
+@MUTATION_SETTINGS
+@given(data=st.data())
+def test_hostile_edits_give_a_verdict_or_a_syntax_error(data: st.DataObject) -> None:
+    """Random character edits of a valid result: a clean syntax error, or a list of problems."""
+    base = mutation_base(data.draw(st.sampled_from(sorted(MUTATION_BASES)), label="base"))
+    text = base.res.text()
+    for _ in range(data.draw(st.integers(1, 4), label="edits")):
+        at = data.draw(st.integers(0, len(text)), label="at")
+        cut = data.draw(st.integers(0, 3), label="cut")
+        text = text[:at] + data.draw(st.text(EDIT_CHARS, max_size=3), label="insert") + text[at + cut:]
+    try:
+        res = parse(decode(text.encode("utf-8", errors="surrogatepass"), "r.lp"), "r.lp")
+    except ResultSyntaxError as err:
+        assert str(err).startswith("r.lp") and "\n" not in str(err)
+        return
+    assert isinstance(validate(base.inst, res, **base.opts), list)
