@@ -357,13 +357,28 @@ def _add_fact(res: Result, sym: Symbol, name: str, args: List[Symbol]) -> None:
         res.events.append((args[0].number, args[1].name, args[2].number, args[3].number))
 
 
+#: the largest facts file read (a hostile ``/dev/zero`` must not exhaust the memory)
+MAX_BYTES = 256 * 2 ** 20
+
+
+def read_bytes(path: str) -> bytes:
+    """The bytes of a file, read once and at most :data:`MAX_BYTES` of them.
+
+    Raises :class:`OSError` if it cannot be read, :class:`ResultSyntaxError`
+    if it is larger.
+    """
+    with open(path, "rb") as handle:
+        data = handle.read(MAX_BYTES + 1)
+    if len(data) > MAX_BYTES:
+        raise ResultSyntaxError(f"{path}: more than {MAX_BYTES} bytes, the most a facts file may hold")
+    return data
+
+
 def read(path: str) -> Result:
     """Read a result file (read once, so pipes work too).
 
     Raises :class:`OSError` if it cannot be read and
-    :class:`ResultSyntaxError` (a :class:`RuntimeError`) if it is not UTF-8
-    ground facts.
+    :class:`ResultSyntaxError` (a :class:`RuntimeError`) if it is too large
+    (see :data:`MAX_BYTES`) or not UTF-8 ground facts.
     """
-    with open(path, "rb") as handle:
-        data = handle.read()
-    return parse(decode(data, path), path)
+    return parse(decode(read_bytes(path), path), path)

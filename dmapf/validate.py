@@ -41,7 +41,7 @@ from clingo.symbol import Function, Number, Symbol, SymbolType
 from .checks import (HORIZONS, ON_GOAL, Conflict, GoalTimeline, Plan, check, check_options, conflicts, path_conflicts,
                      current_goal, extend, goal_timeline, horizon_end)
 from .instance import EXIT_INVALID, Agent, InputError, Instance, Vertex, load
-from .result import Result, ResultSyntaxError, decode, read
+from .result import Result, ResultSyntaxError, decode, read, read_bytes
 
 SOLVED = "solved"
 #: the values of ``status/1`` (and of an ``event_result/4`` status)
@@ -510,14 +510,13 @@ def _read_result(path: str) -> Result:
 
 
 def _read_bytes(path: str) -> bytes:
-    """The bytes of an instance file, read once; strict UTF-8 without a BOM."""
+    """The bytes of an instance file, read once: at most :data:`dmapf.result.MAX_BYTES`, strict UTF-8
+    without a BOM."""
     try:
-        with open(path, "rb") as handle:
-            data = handle.read()
+        data = read_bytes(path)
+        decode(data, path)
     except OSError as err:
         raise InputError(f"cannot read instance file {path}: {err.strerror or err}") from None
-    try:
-        decode(data, path)
     except ResultSyntaxError as err:
         raise InputError(str(err)) from None
     return data

@@ -17,7 +17,9 @@ from conftest import grid_text, load_text, solve_and_validate
 
 from dmapf.instance import EXIT_INVALID, Instance, load, xy
 from dmapf.result import Result, ResultSyntaxError, decode, from_symbols, parse, write
+from dmapf import result as result_mod
 from dmapf.validate import STATUSES, check_frozen, event_times, frozen_until, validate
+from dmapf.validate import main as validate_main
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -760,7 +762,8 @@ def test_cli_result_with_invalid_utf8(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize("data, message", [
     (b"\xef\xbb\xbf" + BASE.encode(), "starts with a UTF-8 byte order mark (BOM); save it without one"),
-    (BASE.encode() + b'vertex("\xff").\n', f"invalid UTF-8 at line 6 (byte {len(BASE) + 8}: b'\\xff', invalid start byte)"),
+    (BASE.encode() + b'vertex("\xff").\n',
+     f"invalid UTF-8 at line 6 (byte {len(BASE) + 8}: b'\\xff', invalid start byte)"),
     (BASE.encode() + b"\xc3(\n", f"invalid UTF-8 at line 6 (byte {len(BASE)}: b'\\xc3', invalid continuation byte)"),
 ], ids=["bom", "in-a-string", "bare"])
 def test_cli_instance_not_utf8(tmp_path: Path, data: bytes, message: str) -> None:
@@ -818,6 +821,26 @@ def test_cli_result_from_a_pipe(tmp_path: Path) -> None:
     inst = write_bytes(tmp_path, "inst.lp", BASE.encode())
     proc = run_cli(inst, "/dev/stdin", stdin=VALID)
     assert (proc.returncode, proc.stdout, proc.stderr) == (0, "valid: 2 agents, 4 steps\n", "")
+
+
+@pytest.mark.parametrize("which", ["instance", "result"])
+def test_cli_file_too_large(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture,
+                            which: str) -> None:
+    small = "grid(1,1). agent(1). start(1,(0,0)). goal(1,(0,0)). makespan(0).\n"
+    monkeypatch.setattr(result_mod, "MAX_BYTES", len(small))
+    inst = write_bytes(tmp_path, "inst.lp", (BASE if which == "instance" else small).encode())
+    out = write_bytes(tmp_path, "r.lp", VALID.encode())
+    with pytest.raises(SystemExit) as code:
+        validate_main([inst, out])
+    big = inst if which == "instance" else out
+    assert code.value.code == EXIT_INVALID
+    assert capsys.readouterr().err == (f"dmapf-validate: invalid input: {big}: more than {len(small)} bytes, "
+                                       "the most a facts file may hold\n")
+
+
+def test_file_at_the_size_bound_is_read(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(result_mod, "MAX_BYTES", len(VALID))
+    assert result_mod.read(write_bytes(tmp_path, "r.lp", VALID.encode())).status == "solved"
 
 
 def test_cli_result_is_a_directory(tmp_path: Path) -> None:
@@ -906,12 +929,14 @@ def replace(facts: Facts, old: Symbol, new: Optional[Symbol]) -> Facts:
 
 
 def m_second_vertex(base: Base, facts: Facts, draw: Callable) -> Optional[Tuple[Facts, str]]:
+    """A second plan/3 fact for an agent and time, with another vertex (or a non-vertex)."""
     agent, time, vertex = draw(st.sampled_from(steps(base.res)))
     other = draw(st.sampled_from([v for v in base.inst.vertices if v != vertex] + [Function("nowhere")]))
     return insert(facts, fact("plan", agent, time, other), draw), "is on two vertices"
 
 
 def m_drop_middle(base: Base, facts: Facts, draw: Callable) -> Optional[Tuple[Facts, str]]:
+    """Drop a step strictly inside a plan."""
     inner = [(a, t, v) for a, t, v in steps(base.res) if min(base.res.plans[a]) < t < max(base.res.plans[a])]
     if not inner:
         return None
@@ -920,6 +945,7 @@ def m_drop_middle(base: Base, facts: Facts, draw: Callable) -> Optional[Tuple[Fa
 
 
 def m_drop_last(base: Base, facts: Facts, draw: Callable) -> Optional[Tuple[Facts, str]]:
+    """Drop the last step of a complete plan (it must reach its goal at the end of its presence)."""
     agent = draw(st.sampled_from(complete_agents(base)))
     time = max(base.res.plans[agent])
     drop = fact("plan", agent, time, base.res.plans[agent][time])
@@ -927,6 +953,7 @@ def m_drop_last(base: Base, facts: Facts, draw: Callable) -> Optional[Tuple[Fact
 
 
 def m_jump(base: Base, facts: Facts, draw: Callable) -> Optional[Tuple[Facts, str]]:
+    """Move a step to a vertex that is neither the previous one nor adjacent to it."""
     inst, plans = base.inst, base.res.plans
     moves = [(a, t, v, w) for a, t, v in steps(base.res) if t - 1 in plans[a]
              for w in inst.vertices if w != plans[a][t - 1] and not inst.has_edge(plans[a][t - 1], w)]
@@ -936,6 +963,7 @@ def m_jump(base: Base, facts: Facts, draw: Callable) -> Optional[Tuple[Facts, st
 
 
 def m_wrong_start(base: Base, facts: Facts, draw: Callable) -> Optional[Tuple[Facts, str]]:
+    """Move an agent's first step off its start."""
     agent = draw(st.sampled_from(sorted(base.res.plans)))
     time = min(base.res.plans[agent])
     other = draw(st.sampled_from([v for v in base.inst.vertices if v != base.inst.start[agent]]))
@@ -944,6 +972,7 @@ def m_wrong_start(base: Base, facts: Facts, draw: Callable) -> Optional[Tuple[Fa
 
 
 def m_vertex_conflict(base: Base, facts: Facts, draw: Callable) -> Optional[Tuple[Facts, str]]:
+    """Put an agent on the vertex another agent occupies at that time."""
     plans = base.res.plans
     pairs = [(a, b, t) for a in plans for b in plans if a != b for t in plans[a] if t in plans[b]]
     if not pairs:
@@ -954,33 +983,39 @@ def m_vertex_conflict(base: Base, facts: Facts, draw: Callable) -> Optional[Tupl
 
 
 def m_second_status(base: Base, facts: Facts, draw: Callable) -> Optional[Tuple[Facts, str]]:
+    """Add a second, different status/1 fact."""
     status = draw(st.sampled_from([s for s in STATUSES if s != base.res.status]))
     return insert(facts, fact("status", status), draw), "a second status/1 fact"
 
 
 def m_flip_status(base: Base, facts: Facts, draw: Callable) -> Optional[Tuple[Facts, str]]:
+    """solved becomes unsolved (no agent is named) and unsolved becomes solved (some are)."""
     now = base.res.status
     new = "unsolved" if now == "solved" else "solved"
     return replace(facts, fact("status", now), fact("status", new)), "status"
 
 
 def m_bad_status(base: Base, facts: Facts, draw: Callable) -> Optional[Tuple[Facts, str]]:
+    """A status/1 value outside solved/unsolved/interrupted."""
     value = draw(st.sampled_from([Function("maybe"), Function("unsat"), String("solved"), Number(1),
                                   Function("solved", [Number(1)])]))
     return replace(facts, fact("status", base.res.status), Function("status", [value])), "is not one of"
 
 
 def m_drop_status(base: Base, facts: Facts, draw: Callable) -> Optional[Tuple[Facts, str]]:
+    """Remove the status/1 fact."""
     return replace(facts, fact("status", base.res.status), None), "no status/1 fact"
 
 
 def m_name_planned(base: Base, facts: Facts, draw: Callable) -> Optional[Tuple[Facts, str]]:
+    """Name an agent with a complete plan unplaced or unreachable."""
     agent = draw(st.sampled_from(complete_agents(base)))
     what = draw(st.sampled_from(["unplaced", "unreachable"]))
     return insert(facts, fact(what, agent), draw), f"agent {agent}: "
 
 
 def m_unknown_agent(base: Base, facts: Facts, draw: Callable) -> Optional[Tuple[Facts, str]]:
+    """A plan/changed/unplaced/unreachable fact of an agent the instance does not have."""
     what = draw(st.sampled_from(["plan", "changed", "unplaced", "unreachable"]))
     agent = draw(st.sampled_from([Number(99), Function("ghost"), Function("", [Number(1)])]))
     new = fact("plan", agent, 0, base.inst.vertices[0]) if what == "plan" else fact(what, agent)
@@ -988,6 +1023,7 @@ def m_unknown_agent(base: Base, facts: Facts, draw: Callable) -> Optional[Tuple[
 
 
 def m_bad_time(base: Base, facts: Facts, draw: Callable) -> Optional[Tuple[Facts, str]]:
+    """A plan/3 fact whose time is not an integer, negative, or beyond the horizon."""
     agent, time, vertex = draw(st.sampled_from(steps(base.res)))
     limit = base.inst.makespan + (base.inst.join_time(agent) if base.opts.get("horizon") == "relative" else 0)
     kind = draw(st.sampled_from(["name", "string", "tuple", "negative", "late"]))
@@ -999,6 +1035,7 @@ def m_bad_time(base: Base, facts: Facts, draw: Callable) -> Optional[Tuple[Facts
 
 
 def m_bad_event(base: Base, facts: Facts, draw: Callable) -> Optional[Tuple[Facts, str]]:
+    """A malformed event_result/4, one at a non-event time, or a second one for a time."""
     kind = draw(st.sampled_from(["type", "status", "time", "negative", "twice"]))
     t0 = base.res.events[0][0] if base.res.events else 0
     if kind == "type":
@@ -1018,6 +1055,7 @@ def m_bad_event(base: Base, facts: Facts, draw: Callable) -> Optional[Tuple[Fact
 
 
 def m_bad_metric(base: Base, facts: Facts, draw: Callable) -> Optional[Tuple[Facts, str]]:
+    """A countable metric off by some steps, not an integer, or given twice."""
     name = draw(st.sampled_from(["agents", "changed", "unplaced", "moves", "soc", "makespan"]))
     value = base.res.metrics[name]
     kind = draw(st.sampled_from(["off", "type", "twice"]))
@@ -1030,6 +1068,7 @@ def m_bad_metric(base: Base, facts: Facts, draw: Callable) -> Optional[Tuple[Fac
 
 
 def m_unknown_fact(base: Base, facts: Facts, draw: Callable) -> Optional[Tuple[Facts, str]]:
+    """A fact outside the result contract (unknown predicate, wrong arity, negated)."""
     new = draw(st.sampled_from([fact("foo", 1), fact("plan", 1, 2), fact("status"), fact("at", 1, 0, 0),
                                 fact("metric", "soc"), fact("event_result", 0, "solved", 0),
                                 Function("status", [Function("solved")], False)]))
@@ -1037,6 +1076,7 @@ def m_unknown_fact(base: Base, facts: Facts, draw: Callable) -> Optional[Tuple[F
 
 
 def m_toggle_changed(base: Base, facts: Facts, draw: Callable) -> Optional[Tuple[Facts, str]]:
+    """Drop or add changed/1 of an agent with an existing path."""
     agents = [a for a in complete_agents(base) if a in base.inst.paths]
     if not agents:
         return None
