@@ -36,9 +36,10 @@ bench: setup
 bench-quick: setup
 	$(BIN)/dmapf-bench run --quick --out bench-results/quick.csv --plot bench-results/quick.png
 
-# issue 14: MovingAI maps with hundreds of agents; needs ../shared/benchmarks; LaCAM3 side by side if $LACAM3 is set
+# issue 14: MovingAI maps with hundreds of agents; needs ../shared/benchmarks; LaCAM3 side by side if $LACAM3 is set;
+# --stagger-arrivals: the online streams repeat a start cell at one time, which dmapf refuses (column arrivals_delayed)
 bench-scale: setup
-	$(BIN)/dmapf-bench-scale --out bench-results/scale.csv --plot bench-results/scale.png
+	$(BIN)/dmapf-bench-scale --out bench-results/scale.csv --plot bench-results/scale.png --stagger-arrivals
 
 render: setup
 	mkdir -p out
