@@ -41,6 +41,8 @@ from dmapf.bench import KILL_GRACE, append_csv, dmapf_command, read_csv, run_chi
     validate_files, write_csv
 
 DEFAULT_LIMIT = 600.0
+#: address-space cap of a dmapf child (MB; ``ulimit -v``), so that one row cannot exhaust a shared machine
+DEFAULT_MEMORY_MB = 8192
 #: exit code when the benchmark data is missing (EX_NOINPUT)
 EXIT_NO_DATA = 66
 #: the project root (this file is dmapf/bench_scale.py)
@@ -54,7 +56,7 @@ COLUMNS = ["row", "agents", "joining", "time_s", "peak_rss_mb", "events", "event
            "kind", "solver_s", "unplaced", "violations", "arrivals_delayed", "lacam3_soc_lb", "lacam3_rss_mb",
            "lacam3_status",
            # provenance
-           "dmapf_version", "git_commit", "limit_s", "date"]
+           "dmapf_version", "git_commit", "limit_s", "memory_limit_mb", "date"]
 
 WAREHOUSE = ("movingai/warehouse-10-20-10-2-1.map", "movingai/warehouse-10-20-10-2-1-random-1.scen")
 RANDOM10 = ("movingai/random-32-32-10.map", "movingai/random-32-32-10-random-1.scen")
@@ -299,7 +301,26 @@ def result_columns(row: ScaleRow, instance: str, result: str, base: str) -> Dict
     return rec
 
 
-def run_dmapf(row: ScaleRow, instance: str, limit: float, workdir: str, cmd: Sequence[str]) -> Dict[str, str]:
+def with_memory_limit(cmd: Sequence[str], memory_mb: int) -> List[str]:
+    """``cmd`` under ``ulimit -v`` (address space, MB) through ``/bin/sh``, which execs it (0: no cap)."""
+    if memory_mb <= 0:
+        return list(cmd)
+    return ["/bin/sh", "-c", 'ulimit -v "$1" && shift && exec "$@"', "sh", str(memory_mb * 1024)] + list(cmd)
+
+
+def out_of_memory(stderr_path: str) -> bool:
+    """Whether a child's stderr shows an allocation failure."""
+    try:
+        with open(stderr_path, errors="replace") as handle:
+            text = handle.read()[-20000:]
+    except OSError:
+        return False
+    return any(word in text for word in ("MemoryError", "bad_alloc", "Cannot allocate memory",
+                                         "Resource temporarily unavailable"))
+
+
+def run_dmapf(row: ScaleRow, instance: str, limit: float, workdir: str, cmd: Sequence[str],
+              memory_mb: int = DEFAULT_MEMORY_MB) -> Dict[str, str]:
     """Run dmapf on one row in a child process; the dmapf columns of its record."""
     base = os.path.join(workdir, row.id)
     result = base + ".lp"
@@ -307,12 +328,12 @@ def run_dmapf(row: ScaleRow, instance: str, limit: float, workdir: str, cmd: Seq
         if os.path.exists(stale):
             os.unlink(stale)
     args = list(cmd) + [instance, "--out", result, "--time-limit", f"{limit:g}"] + row.dmapf_options()
-    outcome = run_child(args, limit + KILL_GRACE, base + ".stdout", base + ".stderr")
+    outcome = run_child(with_memory_limit(args, memory_mb), limit + KILL_GRACE, base + ".stdout", base + ".stderr")
     rec = {"time_s": f"{outcome.wall_s:.3f}", "peak_rss_mb": f"{outcome.rss_kb / 1024:.1f}",
-           "exit": str(outcome.exit_code), "valid": "-"}
+           "exit": str(outcome.exit_code), "valid": "-", "memory_limit_mb": str(memory_mb or "")}
     if not os.path.exists(result):
-        rec["status"] = "killed" if outcome.killed else (
-            "invalid-input" if outcome.exit_code == 65 else "no-result")
+        rec["status"] = "killed" if outcome.killed else "memory-limit" if memory_mb and out_of_memory(
+            base + ".stderr") else "invalid-input" if outcome.exit_code == 65 else "no-result"
         return rec
     rec.update(result_columns(row, instance, result, base))
     if outcome.exit_code == 1:
@@ -393,7 +414,7 @@ def _log(message: str) -> None:
 
 
 def run_row(row: ScaleRow, data: str, limit: float, out_dir: str, cmd: Sequence[str],
-            lacam3: Optional[str], stagger: bool = False) -> Dict[str, str]:
+            lacam3: Optional[str], stagger: bool = False, memory_mb: int = DEFAULT_MEMORY_MB) -> Dict[str, str]:
     """Import, run, validate (and LaCAM3 for a plain row): the row's CSV record."""
     instance = ensure_instance(row, data, os.path.join(out_dir, "scale-instances"), stagger)
     workdir = os.path.join(out_dir, "scale-runs")
@@ -403,20 +424,22 @@ def run_row(row: ScaleRow, data: str, limit: float, out_dir: str, cmd: Sequence[
     if stagger and row.kind == "stream":
         rec["arrivals_delayed"] = str(count_staggered(instance))
     rec.update(provenance(limit))
-    rec.update(run_dmapf(row, instance, limit, workdir, cmd))
+    rec.update(run_dmapf(row, instance, limit, workdir, cmd, memory_mb))
     if lacam3 and row.kind == "plain":
         rec.update(run_lacam3(lacam3, row, data, limit, workdir))
         add_ratio(rec)
     return rec
 
 
-def first_line(path: str) -> str:
-    """The first line of a file ('' if it cannot be read)."""
+def error_line(path: str) -> str:
+    """The child's error message: its first ``dmapf:``/``*** ERROR`` line, else its last line."""
     try:
-        with open(path) as handle:
-            return handle.readline().strip()
+        with open(path, errors="replace") as handle:
+            lines = [line.strip() for line in handle if line.strip()]
     except OSError:
         return ""
+    marked = [line for line in lines if line.startswith(("dmapf:", "*** ERROR"))]
+    return (marked or lines or [""])[0 if marked else -1][:300]
 
 
 def plan_rows(rows: Sequence[ScaleRow], existing: Sequence[Mapping[str, str]],
@@ -441,18 +464,18 @@ def sweep(rows: Sequence[ScaleRow], ns: argparse.Namespace) -> List[str]:
     for i, row in enumerate(todo, start=1):
         _log(f"[{i}/{len(todo)}] {row.id} ...")
         try:
-            rec = run_row(row, ns.data, ns.limit, out_dir, cmd, lacam3, ns.stagger_arrivals)
+            rec = run_row(row, ns.data, ns.limit, out_dir, cmd, lacam3, ns.stagger_arrivals, ns.memory_limit)
         except Exception as err:  # an import that fails: report it and go on
             _log(f"[{i}/{len(todo)}] {row.id}: cannot import: {type(err).__name__}: {err}")
             failed.append(row.id)
             continue
         append_csv(ns.out, rec, COLUMNS)
-        if rec["status"] == "invalid-input":
-            _log(f"[{i}/{len(todo)}] {row.id}: {first_line(os.path.join(out_dir, 'scale-runs', row.id + '.stderr'))}")
         extra = f", LaCAM3 {rec['lacam3_time_s']} s (ratio {rec['ratio']})" if rec.get("lacam3_status") else ""
         _log(f"[{i}/{len(todo)}] {row.id}: {rec['status']}, valid {rec['valid']}, {rec['time_s']} s, "
              f"{rec['peak_rss_mb']} MB, exit {rec['exit']}, events {rec['events'] or '-'} "
              f"(median {rec['event_median_ms'] or '-'} ms){extra}")
+        if rec["status"] in ("invalid-input", "memory-limit", "no-result"):
+            _log(f"[{i}/{len(todo)}] {row.id}: {error_line(os.path.join(out_dir, 'scale-runs', row.id + '.stderr'))}")
     return failed
 
 
@@ -570,6 +593,8 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument("--rows", default=None, help="comma-separated globs/regexes of row ids (see --list)")
     ap.add_argument("--limit", type=float, default=DEFAULT_LIMIT,
                     help=f"seconds per run (dmapf --time-limit; killed at limit + {KILL_GRACE:g})")
+    ap.add_argument("--memory-limit", type=int, default=DEFAULT_MEMORY_MB, metavar="MB",
+                    help="address-space cap of each dmapf child (ulimit -v; 0: none); status memory-limit")
     ap.add_argument("--force", action="store_true", help="rerun rows already in --out")
     ap.add_argument("--data", default=DEFAULT_DATA, help="the third-party benchmark folder (movingai/, online/)")
     ap.add_argument("--stagger-arrivals", action="store_true",
