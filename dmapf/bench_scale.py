@@ -539,7 +539,7 @@ def _plot_streams(ax, records: Sequence[Mapping[str, str]], workdir: str) -> Non
 
 
 def _plot_plain(ax, records: Sequence[Mapping[str, str]]) -> None:
-    """Wall time (log) against team size, one line per map, LaCAM3 dashed; hollow = not solved."""
+    """Wall time against team size (log-log), one line per map, LaCAM3 dashed; hollow = not solved."""
     plain = [r for r in records if r.get("kind") == "plain" and _num(r.get("time_s")) is not None]
     maps = sorted({r["row"].rsplit("-", 1)[0] for r in plain})
     for index, name in enumerate(maps):
@@ -553,16 +553,25 @@ def _plot_plain(ax, records: Sequence[Mapping[str, str]]) -> None:
         lac = [(int(r["agents"]), _num(r.get("lacam3_time_s"))) for r in recs]
         lac = [(x, max(y, 0.001)) for x, y in lac if y is not None]
         if lac:
-            ax.plot(*zip(*lac), color=color, marker="s", linestyle="--", label=f"LaCAM3 {name}")
+            ax.plot(*zip(*lac), color=color, marker="s", linestyle="--", label=f"LaCAM3 {name} (--no-star)")
+    for limit in sorted({v for v in (_num(r.get("limit_s")) for r in plain) if v}):
+        ax.axhline(limit, color="gray", linestyle=":", linewidth=1)
+        ax.text(0.01, limit, f"limit {limit:g} s", transform=ax.get_yaxis_transform(), va="bottom", fontsize=7,
+                color="gray")
     if not plain:
         ax.text(0.5, 0.5, "no plain rows yet", transform=ax.transAxes, ha="center")
+    else:
+        sizes = sorted({int(r["agents"]) for r in plain})
+        ax.set_xscale("log")
+        ax.set_xticks(sizes)
+        ax.set_xticklabels([str(n) for n in sizes])
+        ax.minorticks_off()
+        ax.legend(fontsize=7)
     ax.set_yscale("log")
-    ax.set_xlabel("team size (agents)")
+    ax.set_xlabel("team size (agents, log scale)")
     ax.set_ylabel("wall time (s, log scale)")
     ax.set_title("plain MAPF: time vs team size (hollow: not solved / invalid / limit)", fontsize=10)
     ax.grid(True, which="major", alpha=0.4)
-    if plain:
-        ax.legend(fontsize=7)
 
 
 def plot(records: Sequence[Mapping[str, str]], path: str, workdir: str) -> None:
