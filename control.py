@@ -46,8 +46,10 @@ from dmapf.state import Bound, Cells, State
 Agent = Symbol
 Assumptions = List[Tuple[Symbol, bool]]
 
-#: rebuild the Control when more slots and plan versions than this exist
+#: rebuild the Control when more slots and plan versions than this exist,
+#: or when more than REBUILD_DEAD exist beyond four per agent still moving
 REBUILD_PARTS = 300
+REBUILD_DEAD = 12
 
 
 class Unsolvable(Exception):
@@ -209,10 +211,13 @@ class Method:
             return False
         r = self.parts.budget(slots.values())
         chosen: Optional[List[Agent]] = None
-        for k in range(1, len(conflict) + 1):
-            chosen = self.subsets_of_size(t, slots, conflict, k, r)
-            if chosen is not None:
-                break
+        try:
+            for k in range(1, len(conflict) + 1):
+                chosen = self.subsets_of_size(t, slots, conflict, k, r)
+                if chosen is not None:
+                    break
+        finally:
+            self.parts.release_round(r)
         assert chosen is not None  # k = |C| was satisfiable
         keep = [a for a in conflict if a not in chosen]
         assume = self.replanning(slots, chosen, keep)
@@ -401,21 +406,28 @@ class Method:
         self.record.all_proven = False  # neither the horizon nor the soc is proven
         size = max(1, self.opts.batch)
         for i in range(0, len(team), size):
-            batch = team[i:i + size]
-            self.bound = self.first_bound()
-            self.journal = {}
-            self.log.add("batch", 0, f"initial team: insert {names(batch)} with {i} agents planned",
-                         conflict=tuple(batch), nc=i)
-            try:
-                self.resolve(0, batch)
-            except Stopped:  # tentative plans may collide: undo the batch
-                self.undo(0, batch, [], final=True)
-                raise
-            except Unsolvable:
+            if not self.insert(team[i:i + size], i):
                 self.log.add("batch", 0, "initial team: a batch cannot be inserted; planning everyone jointly")
                 self.plain(team)
                 return
-        self.journal.clear()
+
+    def insert(self, batch: List[Agent], planned: int) -> bool:
+        """Insert one batch of the initial team by the method (an event at t=0)."""
+        self.bound = self.first_bound()
+        self.journal = {}
+        self.log.add("batch", 0, f"initial team: insert {names(batch)} with {planned} agents planned",
+                     conflict=tuple(batch), nc=planned)
+        try:
+            self.resolve(0, batch)
+            return True
+        except Stopped:  # tentative plans may collide: undo the batch
+            self.undo(0, batch, [], final=True)
+            raise
+        except Unsolvable:
+            return False
+        finally:
+            self.journal = {}
+            self.parts.release_event(0)
 
     def plain(self, agents: List[Agent]) -> None:
         """Plain MAPF of everyone together: the smallest horizon, grown like incmode.
@@ -425,7 +437,7 @@ class Method:
         are impossible still leaves valid plans; then the horizon grows from
         the largest shortest distance until a plan exists.
         """
-        lb = max(self.state.distances(self.inst.start[a], False, 0).get(self.state.goal[a], 0) for a in agents)
+        lb = max(self.state.distance(self.inst.start[a], self.state.goal[a], 0) or 0 for a in agents)
         self.log.add("plain", 0, f"plain MAPF of {len(agents)} agents, horizon from {lb}")
         self.bound = self.first_bound()
         while True:
@@ -447,6 +459,7 @@ class Method:
             self.keep_plain(agents, slots, fallback, None)
             raise
         self.keep_plain(agents, slots, best, h)
+        self.parts.release_queries()
 
     def smallest_horizon(self, replan: Assumptions, lb: int, top: int) -> Tuple[int, Outcome]:
         """The smallest horizon with a plan, and that plan after the soc phase."""
@@ -583,9 +596,9 @@ class Method:
     def process(self, ev: Event) -> None:
         """One event time: freeze through ``t``, apply the changes, resolve, report."""
         t = ev.time
-        if self.parts.size > REBUILD_PARTS:
-            self.rebuild(t)
         started = time.monotonic()
+        if self.worth_rebuilding(t):
+            self.rebuild(t)
         failures = len(self.record.unplaced) + len(self.record.unreachable)
         new, forced = self.apply(ev)
         self.log.add("event", t, f"event t={t}: {ev.describe()}", conflict=tuple(new))
@@ -602,12 +615,21 @@ class Method:
                                 f"{self.spent['ground_ms'] + g.ground_ms} ms, solve "
                                 f"{self.spent['solve_ms'] + g.solve_ms} ms")
 
+    def worth_rebuilding(self, t: int) -> bool:
+        """Whether the Control carries so many parts nobody can use any more
+        (agents that left, vanished or arrived) that a fresh one is cheaper."""
+        size = self.parts.size
+        if size > REBUILD_PARTS:
+            return True
+        moving = sum(1 for cells in self.state.plan.values() if cells and max(cells) > t)
+        return size > 4 * moving + REBUILD_DEAD
+
     def rebuild(self, t: int) -> None:
         """Start a fresh Control from the frozen state at ``t``.
 
         clingo never frees ground atoms, so over a long stream every solve
-        call would carry all earlier slots.  When more than ``REBUILD_PARTS``
-        slots and plan versions exist, the Control is rebuilt from the graph
+        call would carry all earlier slots.  When too many slots and plan
+        versions exist (:meth:`worth_rebuilding`), the Control is rebuilt from the graph
         and the current plans (as fixed plan versions); this counts as one
         Control for the contract.
         """

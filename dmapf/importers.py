@@ -104,14 +104,13 @@ import functools
 import os
 import re
 import sys
-from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Dict, List, Optional, Sequence, Set, Tuple
 
 import clingo
 
-from dmapf.instance import EXIT_INVALID, InputError
+from dmapf.instance import EXIT_INVALID, InputError, bfs
 
 PASSABLE = frozenset(".GS")
 BLOCKED = frozenset("@OTW")
@@ -137,19 +136,20 @@ class GridMap:
     def distances(self, x: int, y: int) -> List[int]:
         """4-connected BFS distances from ``(x,y)``, row-major, -1 = unreachable."""
         w, h = self.width, self.height
-        dist = [-1] * (w * h)
         if not self.passable(x, y):
-            return dist
-        dist[y * w + x] = 0
-        queue = deque([(x, y)])
-        while queue:
-            cx, cy = queue.popleft()
-            d = dist[cy * w + cx] + 1
-            for nx, ny in ((cx + 1, cy), (cx - 1, cy), (cx, cy + 1), (cx, cy - 1)):
-                if 0 <= nx < w and 0 <= ny < h and not self.blocked[ny][nx] and dist[ny * w + nx] < 0:
-                    dist[ny * w + nx] = d
-                    queue.append((nx, ny))
-        return dist
+            return [-1] * (w * h)
+        return bfs(self.successors(), y * w + x)
+
+    def successors(self) -> List[List[int]]:
+        """The 4-connected moves between passable cells, row-major (cached)."""
+        cached = getattr(self, "_succ", None)
+        if cached is None:
+            w, h = self.width, self.height
+            cached = [[ny * w + nx for nx, ny in ((x + 1, y), (x - 1, y), (x, y + 1), (x, y - 1))
+                       if self.passable(x, y) and self.passable(nx, ny)]
+                      for y in range(h) for x in range(w)]
+            object.__setattr__(self, "_succ", cached)
+        return cached
 
 
 def _read_text(path: str, what: str) -> str:

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import hashlib
 import re
-from collections import deque
 from dataclasses import dataclass, field
 from typing import Dict, Iterable, List, Optional, Sequence, Set, Tuple
 
@@ -59,24 +58,26 @@ class Instance:
     duplicates: List[Symbol] = field(default_factory=list)
 
     # -- graph -----------------------------------------------------------
+    def graph(self) -> "Graph":
+        """The graph with integer vertex indices (cached), for fast searches."""
+        cached = getattr(self, "_graph", None)
+        if cached is None:
+            cached = Graph.of(self.vertices, self.adj)
+            object.__setattr__(self, "_graph", cached)
+        return cached
+
     def distances(self, source: Vertex, blocked: Iterable[Vertex] = ()) -> Dict[Vertex, int]:
         """Breadth-first distances from ``source`` (edges are followed forward)."""
-        return bfs(self.adj, source, set(blocked))
+        return self.graph().distances(source, blocked, backward=False)
 
     def distances_to(self, target: Vertex, blocked: Iterable[Vertex] = ()) -> Dict[Vertex, int]:
         """Breadth-first distances *to* ``target`` (edges followed backward)."""
-        return bfs(self.radj(), target, set(blocked))
+        return self.graph().distances(target, blocked, backward=True)
 
     def radj(self) -> Dict[Vertex, List[Vertex]]:
         """The reversed adjacency (cached)."""
-        cached = getattr(self, "_radj", None)
-        if cached is None:
-            cached = {v: [] for v in self.vertices}
-            for u, succ in self.adj.items():
-                for v in succ:
-                    cached.setdefault(v, []).append(u)
-            object.__setattr__(self, "_radj", cached)
-        return cached
+        g = self.graph()
+        return {v: [g.verts[j] for j in g.pred[i]] for i, v in enumerate(g.verts)}
 
     def has_edge(self, u: Vertex, v: Vertex) -> bool:
         """Whether ``u -> v`` is an edge."""
@@ -95,20 +96,63 @@ class Instance:
         return self.joins.get(agent, 0)
 
 
-def bfs(adj: Dict[Vertex, List[Vertex]], source: Vertex, blocked: Set[Vertex]) -> Dict[Vertex, int]:
-    """Unit-cost breadth-first search over ``adj`` avoiding ``blocked``."""
-    if source in blocked or source not in adj:
-        return {}
-    dist = {source: 0}
-    queue = deque([source])
-    while queue:
-        u = queue.popleft()
-        du = dist[u] + 1
-        for v in adj.get(u, ()):
-            if v not in dist and v not in blocked:
-                dist[v] = du
-                queue.append(v)
+def bfs(succ: Sequence[Sequence[int]], source: int, blocked: Optional[Set[int]] = None) -> List[int]:
+    """Unit-cost breadth-first search over integer vertices: distances, -1 where
+    unreachable.  ``blocked`` vertices are never entered (the source may be one)."""
+    dist = [-1] * len(succ)
+    dist[source] = 0
+    frontier = [source]
+    d = 0
+    while frontier:
+        d += 1
+        nxt = []
+        for u in frontier:
+            for v in succ[u]:
+                if dist[v] < 0 and (blocked is None or v not in blocked):
+                    dist[v] = d
+                    nxt.append(v)
+        frontier = nxt
     return dist
+
+
+@dataclass
+class Graph:
+    """A graph over integer vertex indices: ``verts[i]``, successors and predecessors."""
+
+    verts: List[Vertex]
+    index: Dict[Vertex, int]
+    succ: List[List[int]]
+    pred: List[List[int]]
+    #: ``(x, y)`` of each grid vertex ``(X,Y)``, else ``None``
+    coords: List[Optional[Tuple[int, int]]]
+    #: the vertex at each ``(x, y)``, when every vertex is a grid cell
+    where: Optional[Dict[Tuple[int, int], int]] = None
+
+    @staticmethod
+    def of(vertices: Sequence[Vertex], adj: Dict[Vertex, List[Vertex]]) -> "Graph":
+        """Index a vertex list and its adjacency."""
+        verts = list(vertices)
+        index = {v: i for i, v in enumerate(verts)}
+        succ: List[List[int]] = [[index[w] for w in adj.get(v, ()) if w in index] for v in verts]
+        pred: List[List[int]] = [[] for _ in verts]
+        for i, out in enumerate(succ):
+            for j in out:
+                pred[j].append(i)
+        coords = [(v.arguments[0].number, v.arguments[1].number)
+                  if v.type == clingo.SymbolType.Function and v.name == "" and len(v.arguments) == 2
+                  and all(a.type == clingo.SymbolType.Number for a in v.arguments) else None for v in verts]
+        where = {c: i for i, c in enumerate(coords)} if all(c is not None for c in coords) else None
+        return Graph(verts, index, succ, pred, coords, where)
+
+    def distances(self, source: Vertex, blocked: Iterable[Vertex] = (), backward: bool = False) -> Dict[Vertex, int]:
+        """BFS distances from (``backward``: to) ``source``, avoiding ``blocked``, by vertex."""
+        if source not in self.index:
+            return {}
+        stop = {self.index[v] for v in blocked if v in self.index}
+        if self.index[source] in stop:
+            return {}
+        dist = bfs(self.pred if backward else self.succ, self.index[source], stop)
+        return {self.verts[i]: d for i, d in enumerate(dist) if d >= 0}
 
 
 def xy(x: int, y: int) -> Symbol:

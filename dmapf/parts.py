@@ -170,11 +170,24 @@ class Parts:
         self.g.ground("\n".join(f"member({self.rounds},{p})." for p in slots), [])
         return self.rounds
 
+    def release_round(self, r: int) -> None:
+        """Release the subset-size assumptions of round ``r`` (step 3a is over)."""
+        for rr, k in [b for b in self._budgets if b[0] == r]:
+            self.g.release(ext("limit", rr, k))
+            self._budgets.discard((rr, k))
+
+    def release_queries(self) -> None:
+        """Release the horizon assumptions (plain MAPF is over)."""
+        for h in self._checks:
+            self.g.release(ext("query", h))
+        self._checks = set()
+
     def limit(self, r: int, k: int) -> Symbol:
         """The assumption ``limit(r,k)``: at most k of round r replanned."""
         if (r, k) not in self._budgets:
             self.g.ground("", [("budget", [Number(r), Number(k)])])
             self._budgets.add((r, k))
+            self.g.declare(ext("limit", r, k))
             self.g.free(ext("limit", r, k))
         return ext("limit", r, k)
 
@@ -183,6 +196,7 @@ class Parts:
         if h not in self._checks:
             self.g.ground("", [("check", [Number(h)])])
             self._checks.add(h)
+            self.g.declare(ext("query", h))
             self.g.free(ext("query", h))
         return ext("query", h)
 
@@ -248,11 +262,20 @@ class Parts:
         return collided, struck
 
     def release_event(self, t: int) -> None:
-        """Release what the event at ``t`` needed and no later event will."""
+        """Release what the event at ``t`` needed and no later one will.
+
+        Released externals are false for good, so clasp can simplify their
+        rules away; an external that is merely false stays frozen, and every
+        later solve call would carry the dead slot (measured: step 1 of the
+        50th agent on the warehouse took 1.2 s instead of 0.15 s).  A slot
+        from ``t`` is not reused afterwards: a later replan from the same
+        time (the next batch of the initial team) grounds a new one.
+        """
         for slot in self.slots:
             if slot.t0 <= t:
                 self.g.release(ext("candidate", slot.id))
                 self.g.release(ext("penalize", slot.id))
+        self._slot_cache = {k: p for k, p in self._slot_cache.items() if self.slots[p].t0 > t}
         for p, j in list(self.keeps):
             if self.slots[p].t0 <= t:
                 self.g.release(ext("current", p, j))

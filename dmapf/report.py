@@ -129,7 +129,7 @@ def _costs(inst: Instance, state: State, rec: Record, vanish: bool) -> Dict[str,
         if a in inst.paths and a not in rec.changed:
             lb += arr - inst.join_time(a)
         else:
-            d = state.distances(goal, True, since).get(cells.get(since, inst.start[a]), 0)
+            d = state.distance(cells.get(since, inst.start[a]), goal, since) or 0
             # at its goal when replanned: the frozen prefix fixed when it got there
             first = since
             while d == 0 and first - 1 in cells and cells[first - 1] == goal and first > inst.join_time(a):

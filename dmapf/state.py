@@ -9,18 +9,22 @@ planned within it, up to no bound at all.
 """
 from __future__ import annotations
 
-from collections import deque
+import itertools
+from collections import OrderedDict
 from dataclasses import dataclass
-from typing import Dict, List, Optional, Set, Tuple
+from typing import Dict, Iterable, List, Optional, Set, Tuple
 
-from clingo.symbol import Symbol, SymbolType
+from clingo.symbol import Symbol
 
-from .instance import Instance, bfs
+from .instance import Graph, Instance, bfs
 
 Agent = Symbol
 Vertex = Symbol
 Cells = Dict[int, Vertex]
 Window = Dict[Vertex, Tuple[int, int]]
+
+#: BFS distance lists kept (each one int per vertex)
+CACHE = 512
 
 
 # -- plan geometry -------------------------------------------------------------
@@ -71,14 +75,18 @@ class Bound:
     corridor: Optional[int]
 
     def grow(self) -> "Bound":
-        """The next bound: both parts doubled, then none (``full``)."""
+        """The next bound: the slack doubled and the corridor one wider, then none (``full``).
+
+        The slack grows faster: in narrow aisles an agent mostly needs time
+        to wait in a side gap, which a corridor of 1-2 cells already holds
+        (measured on the warehouse map: doubling both made slots 2x larger).
+        """
         if self.slack is None:
             return Bound(None, None)
         slack = self.slack * 2 if 0 < self.slack * 2 < 64 else (8 if self.slack == 0 else None)
         if slack is None:
             return Bound(None, None)
-        corridor = None if self.corridor is None else max(1, self.corridor * 2)
-        return Bound(slack, corridor)
+        return Bound(slack, None if self.corridor is None else self.corridor + 1)
 
     @property
     def full(self) -> bool:
@@ -91,53 +99,61 @@ class Bound:
         return f"{self.slack}" + ("" if self.corridor is None else f"/corridor {self.corridor}")
 
 
-def _xy(v: Vertex) -> Optional[Tuple[int, int]]:
-    """The coordinates of a grid vertex ``(X,Y)``, else ``None``."""
-    if v.type == SymbolType.Function and v.name == "" and len(v.arguments) == 2 \
-            and all(a.type == SymbolType.Number for a in v.arguments):
-        return v.arguments[0].number, v.arguments[1].number
-    return None
-
-
-def shortest_route(adj: Dict[Vertex, List[Vertex]], v0: Vertex, to_goal: Dict[Vertex, int]) -> List[Vertex]:
-    """One shortest route from ``v0`` down ``to_goal`` distances, going straight where it can.
-
-    On grids this keeps to aisles (fewest turns); elsewhere it takes the
-    first neighbour in adjacency order.  Deterministic.
-    """
+def shortest_route(g: Graph, v0: int, to_goal: List[int]) -> List[int]:
+    """One shortest route from vertex ``v0`` down ``to_goal`` distances, going
+    straight where it can (on grids: along aisles, fewest turns); elsewhere
+    the first neighbour in adjacency order.  Deterministic."""
     out = [v0]
     heading: Optional[Tuple[int, int]] = None
-    while to_goal.get(out[-1], 0) > 0:
+    while to_goal[out[-1]] > 0:
         u = out[-1]
         want = to_goal[u] - 1
-        steps = [w for w in adj.get(u, ()) if to_goal.get(w) == want]
+        steps = [w for w in g.succ[u] if to_goal[w] == want]
         pick = steps[0]
-        pu = _xy(u)
+        pu = g.coords[u]
         if heading is not None and pu is not None:
             for w in steps:
-                pw = _xy(w)
+                pw = g.coords[w]
                 if pw is not None and (pw[0] - pu[0], pw[1] - pu[1]) == heading:
                     pick = w
                     break
-        pw = _xy(pick)
+        pw = g.coords[pick]
         heading = (pw[0] - pu[0], pw[1] - pu[1]) if pu is not None and pw is not None else None
         out.append(pick)
     return out
 
 
-def near(adj: Dict[Vertex, List[Vertex]], sources: List[Vertex], radius: int) -> Set[Vertex]:
-    """The vertices within ``radius`` steps of any of ``sources``."""
-    seen = {v: 0 for v in sources}
-    queue = deque(sources)
-    while queue:
-        u = queue.popleft()
-        if seen[u] == radius:
-            continue
-        for w in adj.get(u, ()):
-            if w not in seen:
-                seen[w] = seen[u] + 1
-                queue.append(w)
-    return set(seen)
+def near(g: Graph, route: List[int], radius: int) -> List[int]:
+    """The lane of a route: vertices within ``radius`` of it.
+
+    On grids the distance is geometric (``|dx| + |dy|``), so that a lane
+    around an aisle also holds the next aisle behind a row of shelves (a
+    detour around a parked robot); elsewhere it is the number of steps in
+    either direction.
+    """
+    if g.where is not None:
+        where = g.where
+        seen: Dict[int, None] = {}
+        ball = [(dx, dy) for dx in range(-radius, radius + 1)
+                for dy in range(-(radius - abs(dx)), radius - abs(dx) + 1)]
+        for v in route:
+            x, y = g.coords[v]  # type: ignore[misc]
+            for dx, dy in ball:
+                w = where.get((x + dx, y + dy))
+                if w is not None:
+                    seen[w] = None
+        return list(seen)
+    steps = {v: 0 for v in route}
+    frontier = list(steps)
+    for d in range(1, radius + 1):
+        nxt = []
+        for u in frontier:
+            for w in itertools.chain(g.succ[u], g.pred[u]):
+                if w not in steps:
+                    steps[w] = d
+                    nxt.append(w)
+        frontier = nxt
+    return list(steps)
 
 
 class State:
@@ -152,7 +168,8 @@ class State:
         #: when each agent was last (re)planned, for ``soc_lb``
         self.planned_at: Dict[Agent, int] = {}
         self.blocked: List[Tuple[Vertex, int]] = []
-        self._dist: Dict[Tuple[Vertex, bool, int], Dict[Vertex, int]] = {}
+        self.graph = inst.graph()
+        self._cache: "OrderedDict[Tuple[Vertex, bool, int], List[int]]" = OrderedDict()
 
     def end_of(self, agent: Agent) -> int:
         """The last time step of an agent's presence, as far as it is known.
@@ -180,18 +197,31 @@ class State:
         """Vertices that no plan may use after time ``t``."""
         return {v for v, tb in self.blocked if tb <= t}
 
-    def distances(self, source: Vertex, backward: bool, t: int) -> Dict[Vertex, int]:
-        """BFS distances from (or, ``backward``, to) ``source`` avoiding blocks at ``t``."""
+    def _dist(self, source: Vertex, backward: bool, t: int) -> List[int]:
+        """BFS distances (by vertex index, -1 unreachable) from (or, ``backward``,
+        to) ``source``, avoiding the cells blocked at ``t`` (LRU-cached)."""
         blocked = self.blocked_at(t)
         key = (source, backward, len(blocked))
-        cached = self._dist.get(key)
-        if cached is None:
-            graph = self.inst.radj() if backward else self.inst.adj
-            cached = bfs(graph, source, blocked if backward else blocked - {source})
-            if len(self._dist) > 4096:
-                self._dist.clear()
-            self._dist[key] = cached
+        cached = self._cache.get(key)
+        if cached is not None:
+            self._cache.move_to_end(key)
+            return cached
+        g = self.graph
+        stop = {g.index[v] for v in blocked if v in g.index}
+        i = g.index[source]
+        if backward and i in stop:
+            cached = [-1] * len(g.verts)
+        else:
+            cached = bfs(g.pred if backward else g.succ, i, stop - {i})
+        self._cache[key] = cached
+        if len(self._cache) > CACHE:
+            self._cache.popitem(last=False)
         return cached
+
+    def distance(self, u: Vertex, v: Vertex, t: int) -> Optional[int]:
+        """The BFS distance from ``u`` to ``v`` avoiding the cells blocked at ``t``."""
+        d = self._dist(v, True, t)[self.graph.index[u]]
+        return None if d < 0 else d
 
     def origin(self, agent: Agent, t0: int) -> Vertex:
         """Where the agent stands at ``t0``: its plan, else its start."""
@@ -203,37 +233,53 @@ class State:
         goal = self.goal.get(agent)
         if goal is None:
             return True
-        d = self.distances(goal, True, t0).get(self.origin(agent, t0))
+        d = self.distance(self.origin(agent, t0), goal, t0)
         return d is not None and t0 + d <= self.end[agent]
 
     def window(self, agent: Agent, t0: int, bound: Bound) -> Optional[Window]:
         """Where the agent may be when from ``t0``: ``None`` if its goal is unreachable."""
-        te, goal = self.end[agent], self.goal.get(agent)
-        v0 = self.origin(agent, t0)
-        d1 = self.distances(v0, False, t0)
+        g, te, goal = self.graph, self.end[agent], self.goal.get(agent)
+        v0 = g.index[self.origin(agent, t0)]
+        d1 = self._dist(g.verts[v0], False, t0)
         cells: Window = {}
         if goal is None:
-            for v, a in d1.items():
-                if t0 + a <= te:
-                    cells[v] = (t0 + a, te)
+            for i, a in enumerate(d1):
+                if 0 <= a and t0 + a <= te:
+                    cells[g.verts[i]] = (t0 + a, te)
             return self._with_current(agent, t0, te, cells)
-        d2 = self.distances(goal, True, t0)
-        if v0 not in d2 or t0 + d2[v0] > te:
+        d2 = self._dist(goal, True, t0)
+        if d2[v0] < 0 or t0 + d2[v0] > te:
             return None
-        lane = None
+        lane: Iterable[int] = range(len(g.verts))
         if bound.corridor is not None:
-            lane = near(self.inst.adj, shortest_route(self.inst.adj, v0, d2), bound.corridor)
+            lane = near(g, shortest_route(g, v0, self._around_parked(agent, t0, v0, d2, bound)), bound.corridor)
         # the detour bound: arrive for good within `slack` steps of the
         # shortest arrival; only the goal may be occupied after that
         deadline = te if bound.slack is None else min(te, t0 + d2[v0] + bound.slack)
-        for v, a in d1.items():
-            b = d2.get(v)
-            if b is None or (lane is not None and v not in lane):
+        gi = g.index[goal]
+        for i in lane:
+            a, b = d1[i], d2[i]
+            if a < 0 or b < 0:
                 continue
-            hi = te if v == goal else deadline - b
+            hi = te if i == gi else deadline - b
             if t0 + a <= hi:
-                cells[v] = (t0 + a, hi)
+                cells[g.verts[i]] = (t0 + a, hi)
         return self._with_current(agent, t0, te, cells)
+
+    def _around_parked(self, agent: Agent, t0: int, v0: int, d2: List[int], bound: Bound) -> List[int]:
+        """Distances to the goal for the corridor's route: around the cells where
+        other agents park for good, if that detour fits the slack; else ``d2``."""
+        g, goal = self.graph, self.goal[agent]
+        parked = {g.index[cells[max(cells)]] for b, cells in self.plan.items()
+                  if b != agent and cells and max(cells) >= self.end[b]}
+        parked.discard(g.index[goal])
+        parked.discard(v0)
+        if not parked:
+            return d2
+        around = bfs(g.pred, g.index[goal], parked | {g.index[v] for v in self.blocked_at(t0)})
+        if 0 <= around[v0] <= d2[v0] + (bound.slack or 0):
+            return around
+        return d2
 
     def _with_current(self, agent: Agent, t0: int, te: int, cells: Window) -> Window:
         """Widen a window so that the agent's current plan fits (if it avoids blocks)."""

@@ -511,7 +511,7 @@ def test_full_windows_equal_time_expanded_reachability(seed: int) -> None:
             t0 = 2 + rng.randint(0, 2)  # every block is in force by t0
         else:
             t0 = rng.randint(0, 3)
-        d = state.distances(goal, True, t0).get(start)
+        d = state.distance(start, goal, t0)
         te = t0 + (d if d is not None else rng.randint(0, 3)) + rng.randint(0, 4)
         for with_goal in (True, False):
             g = goal if with_goal else None

@@ -37,7 +37,7 @@ obstacle((1,1)). obstacle((3,1)). obstacle((1,3)). obstacle((3,3)).
 agent(1..3).
 start(1,(0,0)). goal(1,(4,4)).
 start(2,(4,0)). goal(2,(0,4)).
-start(3,(0,2)). goal(3,(4,2)). join(3,2). leave(3,9).
+start(3,(2,4)). goal(3,(4,2)). join(3,2). leave(3,9).
 block((4,3),5).
 makespan(14).
 """
