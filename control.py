@@ -56,14 +56,14 @@ class Unsolvable(Exception):
     """No plan exists even when the whole conflict set is replanned."""
 
 
-class Method:
-    """One run of the method over one (rebuildable) Control."""
+class Base:
+    """The plumbing of a run: its Control (rebuildable), state, record and log."""
 
     def __init__(self, inst: Instance, opts: Options, stopper: Stopper, log: EventLog,
                  args: Sequence[str] = (), ctl: Optional[clingo.Control] = None) -> None:
         self.inst, self.opts, self.stopper, self.log, self.args = inst, opts, stopper, log, list(args)
         self._ctl = ctl
-        self.state = State(inst, opts.horizon)
+        self.state = State(inst, opts.horizon, vanish=opts.on_goal == "vanish")
         self.record = Record()
         self.spent = {"ground_ms": 0, "solve_ms": 0, "solve_calls": 0}
         self.parts = self.fresh_parts()
@@ -145,7 +145,11 @@ class Method:
         finally:
             self.parts.g.set(soft, False)
 
-    # -- the paper's steps ---------------------------------------------------------
+
+
+class Steps(Base):
+    """The paper's steps: step 1, expansion (3c), subset search (3a), and their loop."""
+
     def step1(self, t: int, initial: List[Agent], nc: List[Agent]) -> bool:
         """Step 1: plan ``initial`` with every other plan fixed."""
         slots = self.slots_for(initial, t)
@@ -276,7 +280,11 @@ class Method:
                 self.widen("the expansion cycles", t)
             seen.add(state)
 
-    # -- the other strategies -----------------------------------------------------------
+
+
+class Strategies(Steps):
+    """The other strategies (baseline, global optimum, retime tier) and the initial team."""
+
     def replan_all(self, t: int, initial: List[Agent]) -> None:
         """The baseline: replan every agent present at ``t``."""
         everyone = [a for a in self.state.present(t) if a not in initial] + initial
@@ -340,12 +348,12 @@ class Method:
         tentative = self.solve_soft(slots, initial, nc)
         if not tentative.sat:
             self.log.add("retime", t, f"retime tier: {names(initial)} cannot be planned even with soft "
-                                      f"collisions; falling back to conflict resolution")
+                                      f"collisions; falling back to conflict resolution", sat=False)
             return False
         _collided, hit = self.parts.hits(tentative, slots)
         if not hit:
             self.log.add("retime", t, "retime tier: the tentative plans hit no existing agent; "
-                                      "falling back to conflict resolution")
+                                      "falling back to conflict resolution", sat=False)
             return False
         return self.retime_solve(t, initial, slots, sorted(hit), [a for a in nc if a not in hit])
 
@@ -354,7 +362,8 @@ class Method:
         """One solve over the new slots and the timing of ``retimed``; commit if SAT."""
         timings = {a: retiming.Timing(a, self.state.plan[a], t, self.state.end[a]) for a in retimed}
         self.log.add("retime", t, f"retime tier: tentative plans of {names(initial)} hit {names(retimed)}; "
-                                  f"retiming them along their routes, {len(fixed)} plans fixed")
+                                  f"retiming them along their routes, {len(fixed)} plans fixed",
+                     conflict=tuple(initial), subset=tuple(retimed))
         g = self.parts.g
         e = g.nparts  # the number of the facts part grounded next: unique per Control
         g.ground(retiming.facts(self.parts, self.state, e, t, timings, fixed, slots),
@@ -371,7 +380,7 @@ class Method:
         if not best.sat:
             self.log.add("retime", t, f"retime tier: retiming {names(retimed)}: "
                                       f"{'UNSAT' if best.sat is False else 'no answer'}; "
-                                      f"falling back to conflict resolution")
+                                      f"falling back to conflict resolution", sat=False)
             return False
         planned = self.parts.extract(best, slots)
         cells, delay = retiming.read(best, e, t, timings)
@@ -383,7 +392,8 @@ class Method:
             self.commit(a, t, cells[a], replanned=not same)
         self.record.metrics["retimed"] += 1
         self.log.add("retime", t, f"retime tier: SAT: the retime tier resolved the event; planned "
-                                  f"{names(initial)}, retimed {names(retimed)} (delay {delay})")
+                                  f"{names(initial)}, retimed {names(retimed)} (delay {delay})",
+                     conflict=tuple(initial), subset=tuple(retimed), sat=True, k=delay)
         return True
 
     def retime_quality(self, t: int, assume: Assumptions, first: Outcome) -> Outcome:
@@ -488,7 +498,11 @@ class Method:
             self.record.metrics["horizon"] = horizon
         self.journal.clear()
 
-    # -- events --------------------------------------------------------------------------
+
+
+class Method(Strategies):
+    """One run of the method: the event loop over the strategies."""
+
     def event(self, t: int, new: List[Agent], forced: List[Agent]) -> Tuple[str, int]:
         """Resolve the conflicts of one event time with the chosen strategy; (status, changed)."""
         self.bound = self.first_bound()

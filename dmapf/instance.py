@@ -327,21 +327,7 @@ def from_symbols(symbols: Iterable[Symbol], sha256: str = "", origin: Optional[D
         elif name == "retarget":
             inst.retargets.append((args[0], args[1], number(args[2], fact)))
     if inst.grid is not None:
-        width, height = inst.grid
-        for y in range(height):
-            for x in range(width):
-                v = xy(x, y)
-                if v not in inst.obstacles:
-                    vertex_set[v] = None
-        for y in range(height):
-            for x in range(width):
-                u = xy(x, y)
-                if u in inst.obstacles:
-                    continue
-                for dx, dy in ((1, 0), (-1, 0), (0, 1), (0, -1)):
-                    nx, ny = x + dx, y + dy
-                    if 0 <= nx < width and 0 <= ny < height and xy(nx, ny) not in inst.obstacles:
-                        edges.append((u, xy(nx, ny)))
+        _grid_graph(inst.grid, inst.obstacles, vertex_set, edges)
     inst.vertices = list(vertex_set)
     inst.adj = {v: [] for v in inst.vertices}
     for u, v in edges:
@@ -351,6 +337,25 @@ def from_symbols(symbols: Iterable[Symbol], sha256: str = "", origin: Optional[D
     inst.blocks.sort(key=lambda b: b[1])
     inst.retargets.sort(key=lambda r: r[2])
     return inst
+
+
+def _grid_graph(grid: Tuple[int, int], obstacles: Set[Vertex], vertex_set: Dict[Vertex, None],
+                edges: List[Tuple[Vertex, Vertex]]) -> None:
+    """The cells (X,Y) of a grid that are not obstacles, 4-connected (MovingAI's convention)."""
+    width, height = grid
+    cells = [[xy(x, y) for x in range(width)] for y in range(height)]
+    for y in range(height):
+        for x in range(width):
+            if cells[y][x] not in obstacles:
+                vertex_set[cells[y][x]] = None
+    for y in range(height):
+        for x in range(width):
+            u = cells[y][x]
+            if u in obstacles:
+                continue
+            for nx, ny in ((x + 1, y), (x - 1, y), (x, y + 1), (x, y - 1)):
+                if 0 <= nx < width and 0 <= ny < height and cells[ny][nx] not in obstacles:
+                    edges.append((u, cells[ny][nx]))
 
 
 def _at(inst: Instance, fact: Symbol) -> str:

@@ -159,9 +159,11 @@ def near(g: Graph, route: List[int], radius: int) -> List[int]:
 class State:
     """Plans, goals, presence ends and blocked cells of a run, with windows."""
 
-    def __init__(self, inst: Instance, horizon: str) -> None:
+    def __init__(self, inst: Instance, horizon: str, vanish: bool = False) -> None:
         self.inst = inst
         self.horizon = horizon
+        #: agents leave the map at their goals (nobody parks)
+        self.vanish = vanish
         self.plan: Dict[Agent, Cells] = {}
         self.goal: Dict[Agent, Vertex] = dict(inst.goal)
         self.end: Dict[Agent, int] = {a: self.end_of(a) for a in inst.agents}
@@ -270,6 +272,10 @@ class State:
         """Distances to the goal for the corridor's route: around the cells where
         other agents park for good, if that detour fits the slack; else ``d2``."""
         g, goal = self.graph, self.goal[agent]
+        if self.vanish:
+            return d2
+        # where the others stay for good: the ends of their plans (also
+        # avoiding the goals of agents not planned yet measured 2.3x slower)
         parked = {g.index[cells[max(cells)]] for b, cells in self.plan.items()
                   if b != agent and cells and max(cells) >= self.end[b]}
         parked.discard(g.index[goal])

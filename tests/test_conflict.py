@@ -133,8 +133,8 @@ class Round:
     chosen: Optional[List[int]] = None
 
 
-def run_recorded(text: str, **opts) -> Tuple[object, int, List[Round], List[str]]:
-    """Run the solver, reading each step 3a and the trace lines from its event log."""
+def run_recorded(text: str, **opts) -> Tuple[object, int, List[Round], list]:
+    """Run the solver; each step 3a, and every step, from its event log."""
     log = EventLog()
     res, code = solve_and_validate(text, log=log, snapshots=True, **opts)
     rounds: List[Round] = []
@@ -151,7 +151,7 @@ def run_recorded(text: str, **opts) -> Tuple[object, int, List[Round], List[str]
         plans = {a.number: dict(c) for a, c in step.plans.items()}
         nc = [a for a in sorted(plans) if a not in conflict]
         rounds.append(Round(conflict, nc, plans, bool(step.sat), chosen))
-    return res, code, rounds, [s.text for s in log.steps]
+    return res, code, rounds, log.steps
 
 
 @pytest.fixture(scope="module")
@@ -185,19 +185,19 @@ def check_subset_minimal(spec: Spec, rounds: List[Round], res) -> Optional[int]:
 @pytest.mark.parametrize("seed", SEEDS)
 def test_conflict_subset_is_minimal(seed: int, specs, recorded) -> None:
     spec = specs[seed]
-    res, code, rounds, messages = recorded[seed]
+    res, code, rounds, steps = recorded[seed]
     if res.metrics["expansions"] == 0 and res.status == "solved":
         assert res.changed == set() and rounds == []
         return
-    assert any(m.startswith("step 1") and "UNSAT" in m for m in messages)
+    assert any(s.kind == "step1" and s.sat is False for s in steps)
     # step 1 failed: the oracle agrees that the new agents cannot be added as they are
     assert not feasible(spec, dict(spec.paths))
-    if res.status == "solved" and not any("no progress" in m for m in messages):
+    if res.status == "solved":
         k = check_subset_minimal(spec, rounds, res)
         assert k is not None and k >= 1
-        # the trace names the final C
-        line = [m for m in messages if m.startswith("step 3a")][-1]
-        assert "C={" + ",".join(str(a) for a in sorted(rounds[-1].conflict)) + "}" in line
+        # the event log names the final C
+        last = [s for s in steps if s.kind == "subset"][-1]
+        assert sorted(a.number for a in last.conflict) == sorted(rounds[-1].conflict)
 
 
 #: conflict_spec(39) as text: two expansions, then C={5,6}; replanning agent 5
@@ -224,7 +224,7 @@ path(5,0,(2,4)). path(5,1,(1,4)).
 def test_conflict_subset_is_minimal_after_two_expansions() -> None:
     """Step 3a after repeated expansions: the kept slots follow their current plans only."""
     spec = spec_from_text(SEED39)
-    res, _code, rounds, messages = run_recorded(SEED39, strategy="conflict", slack=None)
+    res, _code, rounds, _steps = run_recorded(SEED39, strategy="conflict", slack=None)
     assert res.metrics["expansions"] >= 1
     check_subset_minimal(spec, rounds, res)
 
@@ -379,7 +379,7 @@ def test_figure2_minimal() -> None:
     spec = figure2_spec()
     assert spec.ne == 4 and spec.new == [5, 6, 7]
     assert not feasible(spec, dict(spec.paths))  # step 1 fails
-    res, _code, rounds, _messages = run_recorded(FIGURE2.read_text(), strategy="conflict", slack=None)
+    res, _code, rounds, _steps = run_recorded(FIGURE2.read_text(), strategy="conflict", slack=None)
     assert check_subset_minimal(spec, rounds, res) == 3
     # and no two existing agents suffice either (the global minimum is three)
     for smaller in subsets(spec.existing, 3):

@@ -21,13 +21,31 @@ from clingo.symbol import Function, Number, Symbol
 from conftest import BIN, ROOT, grid_text, solve_and_validate
 from dmapf.instance import InputError, xy
 from dmapf.grounding import load_dl_theory
+from dmapf.report import EventLog
 from dmapf.result import Result
 from dmapf.retime import Timing
 from dmapf.state import route as plan_route
 
 FIGURE1 = ROOT / "instances" / "figure1.lp"
-RESOLVED = "the retime tier resolved the event"
-FALLBACK = "falling back to conflict resolution"
+class Tier:
+    """What the retime tier did in a run, read from the run's event log."""
+
+    def __init__(self, log: EventLog) -> None:
+        self.steps = log.of_kind("retime")
+        self.event_times = [s.time for s in log.of_kind("event")]
+
+    @property
+    def resolved(self) -> bool:
+        return any(s.sat is True for s in self.steps)
+
+    @property
+    def fell_back(self) -> bool:
+        return any(s.sat is False for s in self.steps)
+
+    def hit(self, new: List[int], retimed: List[int]) -> bool:
+        """Some tentative plans of ``new`` hit exactly ``retimed``."""
+        return any(s.sat is None and [a.number for a in s.conflict] == new
+                   and [a.number for a in s.subset] == retimed for s in self.steps)
 
 
 def V(x: int, y: int) -> Symbol:
@@ -38,11 +56,11 @@ def route(plan: Dict[int, Symbol], since: int = 0) -> List[Symbol]:
     return plan_route(plan, since)
 
 
-def retime(text: str, capsys, **opts) -> Tuple[Result, str]:
-    """Solve with ``--strategy retime --trace``; the result (validated) and the trace."""
-    capsys.readouterr()
-    res, _code = solve_and_validate(text, strategy="retime", trace=True, **opts)
-    return res, capsys.readouterr().err
+def retime(text: str, capsys, **opts) -> Tuple[Result, Tier]:
+    """Solve with ``--strategy retime``; the result (validated) and what the tier did."""
+    log = EventLog()
+    res, _code = solve_and_validate(text, strategy="retime", log=log, **opts)
+    return res, Tier(log)
 
 
 # -- the tier resolves the event by delaying -------------------------------------------
@@ -50,7 +68,7 @@ def retime(text: str, capsys, **opts) -> Tuple[Result, str]:
 def test_figure1_delays_agent_1(capsys) -> None:
     text = FIGURE1.read_text()
     res, trace = retime(text, capsys, expect="solved")
-    assert RESOLVED in trace and FALLBACK not in trace
+    assert trace.resolved and not trace.fell_back
     assert res.metrics["delayed"] == 1 and res.metrics["rerouted"] == 0
     assert res.metrics["delay_total"] == 1 and res.metrics["retimed"] == 1
     assert res.changed == {Number(1)}
@@ -69,7 +87,7 @@ def test_figure1_delay_is_minimal_with_any_quality(capsys, quality: str) -> None
     # the tier still prefers the least delay
     text = FIGURE1.read_text().replace("makespan(3).", "makespan(9).")
     res, trace = retime(text, capsys, quality=quality, slack=0, expect="solved")
-    if RESOLVED in trace:
+    if trace.resolved:
         assert res.metrics["rerouted"] == 0
         assert res.metrics["delay_total"] <= 1
 
@@ -78,7 +96,7 @@ def test_figure1_vanish(capsys) -> None:
     """Under --on-goal vanish agent 1 leaves the map on arrival at (2,0): it may
     arrive one step earlier (t=1) and be gone before agent 3 passes."""
     res, trace = retime(FIGURE1.read_text(), capsys, on_goal="vanish", expect="solved")
-    assert RESOLVED in trace
+    assert trace.resolved
     assert res.metrics["delayed"] == 1 and res.metrics["rerouted"] == 0
     plan1 = res.plans[Number(1)]
     assert route(plan1) == [V(2, 1), V(2, 0)] and plan1[max(plan1)] == V(2, 0)
@@ -89,7 +107,8 @@ def test_cli_figure1_trace() -> None:
     proc = subprocess.run([str(BIN / "dmapf"), str(FIGURE1), "--strategy", "retime", "--trace"],
                           capture_output=True, text=True, cwd=ROOT, timeout=60)
     assert proc.returncode in (10, 30), proc.stderr
-    assert RESOLVED in proc.stderr and "info:" not in proc.stderr
+    # --trace prints the event log: the tier's resolution is in it
+    assert "the retime tier resolved the event" in proc.stderr and "info:" not in proc.stderr
     assert "agent 1 (changed): (2,1) (2,1) (2,1) (2,0)" in proc.stdout
 
 
@@ -105,7 +124,7 @@ CROSS = grid_text(7, 7, {1: ((3, 6), (3, 0)), 2: ((2, 2), (6, 2))}, 7,
 
 def test_join_after_time_zero_is_retimed(capsys) -> None:
     res, trace = retime(CROSS, capsys, expect="solved")
-    assert "event t=3" in trace and RESOLVED in trace and FALLBACK not in trace
+    assert 3 in trace.event_times and trace.resolved and not trace.fell_back
     assert res.metrics["delayed"] == 1 and res.metrics["rerouted"] == 0
     plan1 = res.plans[Number(1)]
     # the executed prefix (t <= 3) is frozen; then one wait at (3,3)
@@ -129,7 +148,7 @@ CROSS_PATHS = grid_text(7, 7, {1: ((3, 6), (3, 1)), 2: ((2, 2), (6, 2)), 3: ((0,
 
 def test_retimed_agent_avoids_a_fixed_plan(capsys) -> None:
     res, trace = retime(CROSS_PATHS, capsys, expect="solved")
-    assert "retime tier: tentative plans of {2} hit {1}" in trace and RESOLVED in trace
+    assert trace.hit([2], [1]) and trace.resolved
     assert res.changed == {Number(1)}  # agent 3 keeps its path
     assert res.metrics["delayed"] == 1 and res.metrics["rerouted"] == 0 and res.metrics["delay_total"] == 2
     plan1 = res.plans[Number(1)]
@@ -148,8 +167,8 @@ POCKET = grid_text(5, 2, {1: ((2, 0), (2, 0)), 2: ((0, 0), (4, 0))}, 8,
 
 def test_parked_agent_falls_back_to_rerouting(capsys) -> None:
     res, trace = retime(POCKET, capsys, expect="solved")
-    assert "retime tier: tentative plans of {2} hit {1}" in trace
-    assert FALLBACK in trace and RESOLVED not in trace
+    assert trace.hit([2], [1])
+    assert trace.fell_back and not trace.resolved
     assert res.metrics["rerouted"] >= 1 and res.metrics["delayed"] == 0
     assert V(2, 1) in res.plans[Number(1)].values()  # agent 1 steps aside
 
@@ -158,7 +177,7 @@ def test_parked_agent_falls_back_after_time_zero(capsys) -> None:
     text = grid_text(5, 2, {1: ((2, 0), (2, 0)), 2: ((0, 0), (4, 0))}, 10,
                      obstacles=[(0, 1), (1, 1), (3, 1), (4, 1)], extra="join(2,2).")
     res, trace = retime(text, capsys, expect="solved")
-    assert FALLBACK in trace and res.metrics["rerouted"] >= 1
+    assert trace.fell_back and res.metrics["rerouted"] >= 1
     assert all(res.plans[Number(1)][t] == V(2, 0) for t in range(3))
 
 
@@ -191,10 +210,10 @@ def test_random_joins(capsys, seed: int) -> None:
     except InputError:
         return
     if seed in RETIMED_SEEDS:
-        assert RESOLVED in trace
-    for line in trace.splitlines():
-        if RESOLVED in line:
-            assert "delay" in line
+        assert trace.resolved
+    for step in trace.steps:
+        if step.sat:  # resolved: the delay is recorded
+            assert step.k is not None and step.k >= 0
 
 
 # -- encodings/retime.lp alone ------------------------------------------------------------------
