@@ -44,7 +44,7 @@ bench-scale: setup
 render: setup
 	mkdir -p out
 	$(BIN)/dmapf $(EXAMPLE) --out out/example.lp; $(SOLVED)
-	$(BIN)/dmapf-render $(EXAMPLE) out/example.lp --png out/example.png --svg out/example.svg
+	$(BIN)/dmapf-render $(EXAMPLE) out/example.lp --png out/example.png --svg out/example.svg --html out/example.html
 
 clean:
 	rm -rf $(VENV) out bench-results *.egg-info
