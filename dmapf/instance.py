@@ -279,53 +279,13 @@ def from_symbols(symbols: Iterable[Symbol], sha256: str = "", origin: Optional[D
     vertex_set: Dict[Vertex, None] = {}
     edges: List[Tuple[Vertex, Vertex]] = []
     agent_set: Dict[Agent, None] = {}
-
-    def number(sym: Symbol, fact: Symbol) -> int:
-        if sym.type != clingo.SymbolType.Number:
-            raise InputError(f"{fact}: expected an integer, got {sym}{_at(inst, fact)}")
-        return sym.number
-
     for fact in symbols:
-        name, args = fact.name, fact.arguments
-        if name == "vertex":
-            vertex_set[args[0]] = None
-        elif name == "edge":
-            edges.append((args[0], args[1]))
-        elif name == "grid":
-            if inst.grid is not None and inst.grid != (number(args[0], fact), number(args[1], fact)):
-                raise InputError(f"{fact}: a second grid/2 fact{_at(inst, fact)}")
-            inst.grid = (number(args[0], fact), number(args[1], fact))
-        elif name == "obstacle":
-            inst.obstacles.add(args[0])
-        elif name == "agent":
-            agent_set[args[0]] = None
-        elif name == "start":
-            if args[0] in inst.start and inst.start[args[0]] != args[1]:
-                inst.duplicates.append(fact)
-            inst.start.setdefault(args[0], args[1])
-        elif name == "goal":
-            if args[0] in inst.goal and inst.goal[args[0]] != args[1]:
-                inst.duplicates.append(fact)
-            inst.goal.setdefault(args[0], args[1])
-        elif name == "makespan":
-            m = number(args[0], fact)
-            if inst.makespan is not None and inst.makespan != m:
-                raise InputError(f"{fact}: a second makespan/1 fact (makespan({inst.makespan}) given too){_at(inst, fact)}")
-            inst.makespan = m
-        elif name == "path":
-            t = number(args[1], fact)
-            steps = inst.paths.setdefault(args[0], {})
-            if t in steps and steps[t] != args[2]:
-                inst.duplicates.append(fact)
-            steps.setdefault(t, args[2])
-        elif name == "join":
-            inst.joins[args[0]] = number(args[1], fact)
-        elif name == "leave":
-            inst.leaves[args[0]] = number(args[1], fact)
-        elif name == "block":
-            inst.blocks.append((args[0], number(args[1], fact)))
-        elif name == "retarget":
-            inst.retargets.append((args[0], args[1], number(args[2], fact)))
+        if fact.name in ("vertex", "edge", "grid", "obstacle", "makespan"):
+            _graph_fact(inst, fact, vertex_set, edges)
+        elif fact.name in ("agent", "start", "goal", "path"):
+            _agent_fact(inst, fact, agent_set)
+        elif fact.name in ("join", "leave", "block", "retarget"):
+            _event_fact(inst, fact)
     if inst.grid is not None:
         _grid_graph(inst.grid, inst.obstacles, vertex_set, edges)
     inst.vertices = list(vertex_set)
@@ -337,6 +297,65 @@ def from_symbols(symbols: Iterable[Symbol], sha256: str = "", origin: Optional[D
     inst.blocks.sort(key=lambda b: b[1])
     inst.retargets.sort(key=lambda r: r[2])
     return inst
+
+
+def _number(inst: Instance, sym: Symbol, fact: Symbol) -> int:
+    """An integer argument of a fact (raises :class:`InputError` naming the fact)."""
+    if sym.type != clingo.SymbolType.Number:
+        raise InputError(f"{fact}: expected an integer, got {sym}{_at(inst, fact)}")
+    return sym.number
+
+
+def _graph_fact(inst: Instance, fact: Symbol, vertex_set: Dict[Vertex, None],
+                edges: List[Tuple[Vertex, Vertex]]) -> None:
+    """vertex/1, edge/2, grid/2, obstacle/1, makespan/1."""
+    name, args = fact.name, fact.arguments
+    if name == "vertex":
+        vertex_set[args[0]] = None
+    elif name == "edge":
+        edges.append((args[0], args[1]))
+    elif name == "grid":
+        grid = (_number(inst, args[0], fact), _number(inst, args[1], fact))
+        if inst.grid is not None and inst.grid != grid:
+            raise InputError(f"{fact}: a second grid/2 fact{_at(inst, fact)}")
+        inst.grid = grid
+    elif name == "obstacle":
+        inst.obstacles.add(args[0])
+    else:
+        m = _number(inst, args[0], fact)
+        if inst.makespan is not None and inst.makespan != m:
+            raise InputError(f"{fact}: a second makespan/1 fact (makespan({inst.makespan}) given too){_at(inst, fact)}")
+        inst.makespan = m
+
+
+def _agent_fact(inst: Instance, fact: Symbol, agent_set: Dict[Agent, None]) -> None:
+    """agent/1, start/2, goal/2, path/3 (a second value for a key is recorded as a duplicate)."""
+    name, args = fact.name, fact.arguments
+    if name == "agent":
+        agent_set[args[0]] = None
+        return
+    if name == "path":
+        steps = inst.paths.setdefault(args[0], {})
+        key, value = _number(inst, args[1], fact), args[2]
+    else:
+        steps, key, value = (inst.start if name == "start" else inst.goal), args[0], args[1]
+    if key in steps and steps[key] != value:
+        inst.duplicates.append(fact)
+    steps.setdefault(key, value)
+
+
+def _event_fact(inst: Instance, fact: Symbol) -> None:
+    """join/2, leave/2, block/2, retarget/3."""
+    name, args = fact.name, fact.arguments
+    when = _number(inst, args[-1], fact)
+    if name == "join":
+        inst.joins[args[0]] = when
+    elif name == "leave":
+        inst.leaves[args[0]] = when
+    elif name == "block":
+        inst.blocks.append((args[0], when))
+    else:
+        inst.retargets.append((args[0], args[1], when))
 
 
 def _grid_graph(grid: Tuple[int, int], obstacles: Set[Vertex], vertex_set: Dict[Vertex, None],
