@@ -483,7 +483,7 @@ def sweep(rows: Sequence[ScaleRow], ns: argparse.Namespace) -> List[str]:
 
 REPORT_COLUMNS = ["row", "agents", "joining", "time_s", "peak_rss_mb", "events", "event_median_ms", "event_max_ms",
                   "changed_median", "changed_max", "soc", "soc_lb", "soc_ratio", "status", "exit", "valid",
-                  "lacam3_time_s", "lacam3_soc", "ratio", "unplaced", "arrivals_delayed"]
+                  "lacam3_time_s", "lacam3_soc", "ratio", "unplaced", "arrivals_delayed", "git_commit"]
 
 
 def format_table(records: Sequence[Mapping[str, str]], rows: Optional[Sequence[ScaleRow]] = None) -> str:
@@ -495,9 +495,12 @@ def format_table(records: Sequence[Mapping[str, str]], rows: Optional[Sequence[S
     lines = ["| " + " | ".join(REPORT_COLUMNS) + " |", "|" + "---|" * len(REPORT_COLUMNS)]
     for rec in recs:
         lines.append("| " + " | ".join((rec.get(c) or "–").replace("|", "/") for c in REPORT_COLUMNS) + " |")
-    prov = sorted({(r.get("git_commit", ""), r.get("dmapf_version", ""), r.get("limit_s", "")) for r in recs})
-    for commit, ver, limit in prov:
-        lines.append(f"\ndmapf {ver}, commit {commit}, limit {limit} s")
+    prov = sorted({(r.get("dmapf_version", ""), r.get("limit_s", ""), r.get("memory_limit_mb", "")) for r in recs})
+    dates = sorted(r.get("date", "") for r in recs if r.get("date"))
+    lines.append("")
+    lines += [f"dmapf {ver}, limit {limit} s, memory cap {mem or 'none'} MB" for ver, limit, mem in prov]
+    if dates:
+        lines.append(f"measured {dates[0]} .. {dates[-1]}; +dirty: the commit plus uncommitted tracked changes")
     return "\n".join(lines) + "\n"
 
 
