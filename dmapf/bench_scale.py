@@ -20,6 +20,15 @@ rows, time against team size for the plain rows.  The rows need the
 third-party data of ``../shared/benchmarks`` (``--data``); without it the
 tool says so and exits 66.  Rows ``tiny-*`` are small test rows, selected
 only by a ``--rows`` pattern that starts with ``tiny``.
+
+Each dmapf child runs under ``ulimit -v`` (``--memory-limit``, default 8 GB;
+status ``memory-limit``).  The Online-MAPF streams repeat tasks, so two
+agents may appear on one cell at one time, which dmapf refuses as invalid
+input (exit 65); ``--stagger-arrivals`` (``make bench-scale`` uses it)
+delays such an arrival to the next free step and counts the moves in the
+column ``arrivals_delayed``.  Besides the CSV, the run writes a markdown
+table (``.md``) and, per row, the instance (``scale-instances/``), the
+result, its per-event times and the child's output (``scale-runs/``).
 """
 from __future__ import annotations
 
