@@ -25,6 +25,7 @@ line and the library API in :mod:`dmapf.app`.
 """
 from __future__ import annotations
 
+import ctypes
 import itertools
 import time
 from typing import Dict, Iterable, List, Optional, Sequence, Set, Tuple
@@ -50,6 +51,14 @@ Assumptions = List[Tuple[Symbol, bool]]
 #: or when more than REBUILD_DEAD exist beyond four per agent still moving
 REBUILD_PARTS = 300
 REBUILD_DEAD = 12
+
+
+def release_memory() -> None:
+    """Return freed heap pages to the OS (glibc), so a rebuild lowers the RSS."""
+    try:
+        ctypes.CDLL("libc.so.6").malloc_trim(0)
+    except (OSError, AttributeError):  # not glibc: nothing to do
+        pass
 
 
 class Unsolvable(Exception):
@@ -651,7 +660,9 @@ class Method(Strategies):
         for key, value in (("ground_ms", g.ground_ms), ("solve_ms", g.solve_ms), ("solve_calls", g.solve_calls)):
             self.spent[key] += value
         self.args = [f"--parallel-mode={g.ctl.configuration.solve.parallel_mode}"]
-        self.parts = self.fresh_parts()
+        del g
+        self.parts = self.fresh_parts()  # the old Control is freed here
+        release_memory()
         for a in sorted(self.state.plan):
             future = {tt: v for tt, v in self.state.plan[a].items() if tt >= t}
             if future:

@@ -263,7 +263,8 @@ class State:
             a, b = d1[i], d2[i]
             if a < 0 or b < 0:
                 continue
-            hi = te if i == gi else deadline - b
+            # the goal is kept to the end, unless the agent vanishes on arrival
+            hi = (deadline if self.vanish else te) if i == gi else deadline - b
             if t0 + a <= hi:
                 cells[g.verts[i]] = (t0 + a, hi)
         return self._with_current(agent, t0, te, cells)
