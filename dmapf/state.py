@@ -25,6 +25,9 @@ Window = Dict[Vertex, Tuple[int, int]]
 
 #: BFS distance lists kept (each one int per vertex)
 CACHE = 512
+#: the corridor applies only to windows with more positions than this (on
+#: the paper's grids, up to 70x70, windows stay exact within the slack)
+CORRIDOR_FROM = 4000
 
 
 # -- plan geometry -------------------------------------------------------------
@@ -252,13 +255,21 @@ class State:
         d2 = self._dist(goal, True, t0)
         if d2[v0] < 0 or t0 + d2[v0] > te:
             return None
-        lane: Iterable[int] = range(len(g.verts))
-        if bound.corridor is not None:
-            lane = near(g, shortest_route(g, v0, self._around_parked(agent, t0, v0, d2, bound)), bound.corridor)
         # the detour bound: arrive for good within `slack` steps of the
         # shortest arrival; only the goal may be occupied after that
         deadline = te if bound.slack is None else min(te, t0 + d2[v0] + bound.slack)
+        cells = self._cells(range(len(g.verts)), d1, d2, t0, te, deadline, goal)
+        if bound.corridor is not None and sum(hi - lo + 1 for lo, hi in cells.values()) > CORRIDOR_FROM:
+            route = shortest_route(g, v0, self._around_parked(agent, t0, v0, d2, bound))
+            cells = self._cells(near(g, route, bound.corridor), d1, d2, t0, te, deadline, goal)
+        return self._with_current(agent, t0, te, cells)
+
+    def _cells(self, lane: Iterable[int], d1: List[int], d2: List[int], t0: int, te: int,
+               deadline: int, goal: Vertex) -> Window:
+        """The window over the vertices of ``lane``: reachable in time, and back to the goal by the deadline."""
+        g = self.graph
         gi = g.index[goal]
+        cells: Window = {}
         for i in lane:
             a, b = d1[i], d2[i]
             if a < 0 or b < 0:
@@ -267,7 +278,7 @@ class State:
             hi = (deadline if self.vanish else te) if i == gi else deadline - b
             if t0 + a <= hi:
                 cells[g.verts[i]] = (t0 + a, hi)
-        return self._with_current(agent, t0, te, cells)
+        return cells
 
     def _around_parked(self, agent: Agent, t0: int, v0: int, d2: List[int], bound: Bound) -> List[int]:
         """Distances to the goal for the corridor's route: around the cells where
