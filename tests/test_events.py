@@ -55,15 +55,17 @@ def check_event_results(res, text: str, plain: bool = True) -> None:
 
 # -- join ---------------------------------------------------------------------------
 
+#: agent 3 joins at t=2 on a cell no plan can reach by then (agent 1 needs 3
+#: steps, agent 2 six), so the test holds whichever first plans the solver finds
 JOIN3 = grid_text(4, 4, {1: ((0, 0), (3, 3)), 2: ((3, 0), (0, 3)), 3: ((0, 3), (3, 0))}, 10,
-                  extra="join(3,3).")
+                  extra="join(3,2).")
 
 
 def test_join_after_time_zero() -> None:
     res, code = solve_and_validate(JOIN3, expect="solved")
     plan3 = res.plans[Number(3)]
-    assert min(plan3) == 3 and plan3[3] == V(0, 3) and plan3[10] == V(3, 0)
-    # agents 1 and 2 were planned at t=0; their executed prefix through t=3 stays
+    assert min(plan3) == 2 and plan3[2] == V(0, 3) and plan3[10] == V(3, 0)
+    # agents 1 and 2 were planned at t=0; their executed prefix through t=2 stays
     check_event_results(res, JOIN3)
 
 

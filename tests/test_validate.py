@@ -855,7 +855,7 @@ def test_cli_result_is_a_directory(tmp_path: Path) -> None:
 MUTATION_BASES: Dict[str, Tuple[str, Dict[str, str]]] = {
     "plain": (grid_text(3, 3, {1: ((0, 0), (2, 2)), 2: ((2, 0), (0, 2)), 3: ((0, 2), (2, 0))}, 6), {}),
     "join": (grid_text(4, 4, {1: ((0, 0), (3, 3)), 2: ((3, 0), (0, 3)), 3: ((0, 3), (3, 0))}, 10,
-                       extra="join(3,3)."), {}),
+                       extra="join(3,2)."), {}),  # robust: nobody can be on (0,3) at t=2
     "paths": (grid_text(4, 2, {1: ((0, 0), (3, 0)), 2: ((3, 1), (0, 1))}, 7,
                         paths={1: {t: f"({t},0)" for t in range(4)}, 2: {t: f"({3 - t},1)" for t in range(4)}},
                         extra="retarget(1,(2,1),3). block((1,0),4)."), {}),
