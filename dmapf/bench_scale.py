@@ -596,7 +596,8 @@ def plot(records: Sequence[Mapping[str, str]], path: str, workdir: str) -> None:
     _plot_streams(left, records, workdir)
     _plot_plain(right, records)
     commits = sorted({r.get("git_commit", "") for r in records})
-    fig.suptitle(f"dmapf bench-scale (commit {', '.join(commits) or '-'})", fontsize=10)
+    what = ", ".join(commits) if len(commits) <= 2 else f"{len(commits)} commits, per row in the CSV"
+    fig.suptitle(f"dmapf bench-scale (commit {what or '-'})", fontsize=10)
     fig.tight_layout()
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
     fig.savefig(path, dpi=120)
