@@ -164,15 +164,25 @@ class Steps(Base):
         slots = self.slots_for(initial, t)
         self.parts.activate(slots, nc)
         assume = self.replanning(slots, initial)
-        first = self.solve(assume)
+        # with --quality soc, one optimising call both decides step 1 and
+        # runs the soc phase (a second call cost about 20 ms per event)
+        soc = self.opts.quality == "soc"
+        first = self.solve(assume, optimize=soc, budget=self.opts.soc_budget if soc else None)
+        if soc and first.sat is None:  # the budget ran out before any plan: decide without it
+            first, soc = self.solve(assume), False
         self.log.add("step1", t, f"step 1: plan {names(initial)} with all other plans fixed: "
                                  f"{'SAT' if first.sat else 'UNSAT'}", conflict=tuple(initial),
                      nc=len(nc), sat=first.sat)
         if not first.sat:
-            if first.sat is None:
-                raise Stopped()
             return False
-        plans = self.parts.extract(self.quality(t, assume, first), slots)
+        if soc:
+            self.record.all_proven = self.record.all_proven and first.proven
+            self.log.add("soc", t, f"  sum-of-costs phase: cost {first.cost}, "
+                                   f"{'optimal' if first.proven else 'budget reached'}")
+            best = first
+        else:
+            best = self.quality(t, assume, first)
+        plans = self.parts.extract(best, slots)
         for a in initial:
             self.commit(a, t, plans[a])
         return True

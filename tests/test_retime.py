@@ -198,22 +198,32 @@ def joins(seed: int) -> Tuple[str, str, str]:
     return text, rng.choice(["stay", "stay", "vanish"]), rng.choice(["absolute", "relative"])
 
 
-#: seeds of :func:`joins` where the retime tier resolves at least one event
-RETIMED_SEEDS = [13, 38, 395]
-
-
-@pytest.mark.parametrize("seed", RETIMED_SEEDS + [1, 2, 3, 4, 5])
+@pytest.mark.parametrize("seed", [1, 2, 3, 4, 5, 13, 38, 395])
 def test_random_joins(capsys, seed: int) -> None:
     text, on_goal, horizon = joins(seed)
     try:
         res, trace = retime(text, capsys, on_goal=on_goal, horizon=horizon)
     except InputError:
         return
-    if seed in RETIMED_SEEDS:
-        assert trace.resolved
     for step in trace.steps:
         if step.sat:  # resolved: the delay is recorded
             assert step.k is not None and step.k >= 0
+
+
+def test_the_tier_resolves_some_random_joins(capsys) -> None:
+    """Over many random join streams the tier resolves some events by waiting
+    alone (which ones depends on the first plans the solver finds)."""
+    resolved = 0
+    for seed in range(400):
+        text, on_goal, horizon = joins(seed)
+        try:
+            _res, trace = retime(text, capsys, on_goal=on_goal, horizon=horizon)
+        except InputError:
+            continue
+        resolved += trace.resolved
+        if resolved >= 2:
+            break
+    assert resolved >= 2
 
 
 # -- encodings/retime.lp alone ------------------------------------------------------------------
