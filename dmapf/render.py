@@ -43,7 +43,7 @@ import math
 import os
 import sys
 from dataclasses import dataclass, field
-from typing import Any, BinaryIO, Dict, Iterable, Iterator, List, Optional, Sequence, Set, Tuple
+from typing import Any, BinaryIO, Dict, Iterable, List, Optional, Sequence, Set, Tuple
 from xml.sax.saxutils import escape
 
 import clingo
