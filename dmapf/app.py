@@ -41,8 +41,24 @@ def check(inst: Instance, opts: Options) -> Instance:
 
 
 def load_checked(paths: Sequence[str], opts: Options) -> Instance:
-    """Read and check instance files (raises :class:`InputError`)."""
+    """Read and check instance files, and the result path (raises :class:`InputError`)."""
+    if opts.out:
+        check_out(opts.out, paths)
     return check(load(paths), opts)
+
+
+def check_out(out: str, inputs: Sequence[str]) -> None:
+    """Refuse a result path that would destroy an input or cannot be written."""
+    real = os.path.realpath(out)
+    if any(os.path.exists(p) and os.path.isfile(p) and os.path.realpath(p) == real for p in inputs):
+        raise InputError(f"--out {out}: is an input file; it would be overwritten")
+    if os.path.isdir(out):
+        raise InputError(f"--out {out}: is a directory")
+    parent = os.path.dirname(os.path.abspath(out))
+    if not os.path.isdir(parent):
+        raise InputError(f"--out {out}: the directory {parent} does not exist")
+    if not os.path.exists(out) and not os.access(parent, os.W_OK):
+        raise InputError(f"--out {out}: the directory {parent} is not writable")
 
 
 def run(inst: Instance, opts: Options, stopper: Optional[Stopper] = None, log: Optional[EventLog] = None,
@@ -274,6 +290,8 @@ def clingo_main_entry(prg: clingo.Control) -> None:
     import hashlib
     text = "".join(f"{s}.\n" for s in symbols)
     try:
+        if opts.out:
+            check_out(opts.out, [])
         inst = check(from_symbols(symbols, hashlib.sha256(text.encode()).hexdigest()), opts)
     except InputError as err:
         stderr(f"dmapf: invalid input: {err}")

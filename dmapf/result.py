@@ -61,7 +61,16 @@ class Result:
 
 
 def write(path: str, result: Result) -> None:
-    """Write ``result`` to ``path`` atomically."""
+    """Write ``result`` to ``path`` atomically.
+
+    A path that exists and is not a regular file (``/dev/null``, a pipe,
+    ``/dev/stdout``) is written to as it is: replacing it would destroy a
+    device node.
+    """
+    if os.path.exists(path) and not os.path.isfile(path) and not os.path.isdir(path):
+        with open(path, "w") as out:
+            out.write(result.text())
+        return
     directory = os.path.dirname(os.path.abspath(path))
     handle, tmp = tempfile.mkstemp(prefix=".dmapf-", suffix=".lp", dir=directory)
     umask = os.umask(0)

@@ -1,0 +1,68 @@
+"""Hostile but fair uses of the command line (issue 19, class 3: output paths).
+
+Each bad ``--out`` is refused before anything is solved, with exit 65 and a
+line naming the path; no input is overwritten and no device node replaced.
+A good run's result goes through the validator.
+"""
+from __future__ import annotations
+
+import os
+import stat
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from conftest import BIN, INVALID, OPTIMAL, ROOT, SOLVED, load_text
+from dmapf.result import read
+from dmapf.validate import validate
+
+FIGURE1 = ROOT / "instances" / "figure1.lp"
+
+
+def dmapf(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([str(BIN / "dmapf"), *args, "-q"], capture_output=True, text=True, cwd=ROOT, timeout=120)
+
+
+@pytest.mark.parametrize("where", ["input", "directory", "missing-directory"])
+def test_bad_out_paths_are_refused(tmp_path: Path, where: str) -> None:
+    inst = tmp_path / "inst.lp"
+    inst.write_text(FIGURE1.read_text())
+    before = inst.read_bytes()
+    out = {"input": inst, "directory": tmp_path, "missing-directory": tmp_path / "no" / "r.lp"}[where]
+    proc = dmapf(str(inst), "--out", str(out))
+    assert proc.returncode == INVALID, proc.stderr
+    first = proc.stderr.splitlines()[0]
+    assert first.startswith("dmapf: invalid input: --out ") and str(out) in first
+    assert inst.read_bytes() == before
+    assert not (tmp_path / "no").exists()
+
+
+def test_out_to_a_device_keeps_the_device() -> None:
+    proc = dmapf(str(FIGURE1), "--out", os.devnull)
+    assert proc.returncode in (SOLVED, OPTIMAL), proc.stderr
+    assert stat.S_ISCHR(os.stat(os.devnull).st_mode)
+
+
+def test_good_out_is_a_valid_result(tmp_path: Path) -> None:
+    out = tmp_path / "r.lp"
+    proc = dmapf(str(FIGURE1), "--out", str(out))
+    assert proc.returncode in (SOLVED, OPTIMAL), proc.stderr
+    assert validate(load_text(FIGURE1.read_text()), read(str(out))) == []
+    assert os.listdir(tmp_path) == ["r.lp"]
+
+
+def test_clingo_main_lp_refuses_a_directory_as_out(tmp_path: Path) -> None:
+    proc = subprocess.run([str(BIN / "clingo"), "main.lp", str(FIGURE1), "-c", f'out="{tmp_path}"'],
+                          capture_output=True, text=True, cwd=ROOT, timeout=120)
+    assert proc.returncode == INVALID, (proc.returncode, proc.stderr)
+    assert "dmapf: invalid input: --out" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_stdin_is_read_once(tmp_path: Path) -> None:
+    """A pipe as the instance (issue 19, class 4): read once, solved, not 'unsolvable'."""
+    out = tmp_path / "r.lp"
+    proc = subprocess.run(f"cat {FIGURE1} | {BIN / 'dmapf'} /dev/stdin -q --out {out}", shell=True,
+                          capture_output=True, text=True, cwd=ROOT, timeout=120)
+    assert proc.returncode in (SOLVED, OPTIMAL), proc.stderr
+    assert validate(load_text(FIGURE1.read_text()), read(str(out))) == []
