@@ -16,6 +16,8 @@ import clingo
 from clingo import ast
 from clingo.symbol import Function, Number, Symbol
 
+from .result import ResultSyntaxError, decode
+
 #: exit code for invalid input (BSD ``EX_DATAERR``)
 EXIT_INVALID = 65
 
@@ -264,7 +266,10 @@ def read_facts(paths: Sequence[str]) -> Tuple[List[Symbol], str, Dict[Symbol, st
         except OSError as err:
             raise InputError(f"cannot read instance file {path}: {err.strerror}") from None
         digest.update(data)
-        texts.append((path, data.decode("utf-8", errors="replace")))
+        try:
+            texts.append((path, decode(data, path)))  # strict UTF-8, no BOM
+        except ResultSyntaxError as err:
+            raise InputError(str(err)) from None
     symbols, origin_lines = read_texts(texts)
     return symbols, digest.hexdigest(), origin_lines
 

@@ -66,3 +66,17 @@ def test_stdin_is_read_once(tmp_path: Path) -> None:
                           capture_output=True, text=True, cwd=ROOT, timeout=120)
     assert proc.returncode in (SOLVED, OPTIMAL), proc.stderr
     assert validate(load_text(FIGURE1.read_text()), read(str(out))) == []
+
+
+@pytest.mark.parametrize("data, says", [
+    (b"\xef\xbb\xbfgrid(2,1). makespan(1).\n", "byte order mark"),
+    (b"grid(2,1). makespan(1).\n% caf\xe9\nagent(1).\n", "invalid UTF-8 at line 2"),
+], ids=["bom", "latin-1"])
+def test_bytes_that_are_not_utf8_are_named(tmp_path: Path, data: bytes, says: str) -> None:
+    """Issue 19, class 7: one clear line and exit 65, never a traceback or a PANIC."""
+    inst = tmp_path / "inst.lp"
+    inst.write_bytes(data)
+    proc = dmapf(str(inst))
+    assert proc.returncode == INVALID, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("dmapf: invalid input: ") and says in lines[0], lines
