@@ -21,6 +21,12 @@ from .result import ResultSyntaxError, decode
 #: exit code for invalid input (BSD ``EX_DATAERR``)
 EXIT_INVALID = 65
 
+#: bounds checked before anything is expanded (README "Instance contract")
+MAX_CELLS = 4_000_000
+MAX_MAKESPAN = 100_000
+#: clingo's integers are 32-bit: a larger literal would silently wrap
+_BIG_INT = re.compile(r"(?<![A-Za-z0-9_'])-?[0-9]{10,}")
+
 #: the predicates an instance may contain, with their arities
 SIGNATURES: Dict[str, int] = {
     "vertex": 1, "edge": 2, "grid": 2, "obstacle": 1,
@@ -197,6 +203,11 @@ def _check_statements(texts: Sequence[Tuple[str, str]]) -> Tuple[Dict[Symbol, st
             line = code.count("\n", 0, found.start()) + 1
             errors.append(f"{name}:{line}: an instance may contain only facts, not '#include'")
             continue
+        big = next((m for m in _BIG_INT.finditer(code) if not -2 ** 31 <= int(m.group()) < 2 ** 31), None)
+        if big:
+            line = code.count("\n", 0, big.start()) + 1
+            errors.append(f"{name}:{line}: the integer {big.group()} does not fit clingo's 32-bit integers")
+            continue
         messages: List[str] = []
         try:
             ast.parse_string(text, lambda stm, name=name: visit(name, stm),
@@ -321,6 +332,8 @@ def _graph_fact(inst: Instance, fact: Symbol, vertex_set: Dict[Vertex, None],
         edges.append((args[0], args[1]))
     elif name == "grid":
         grid = (_number(inst, args[0], fact), _number(inst, args[1], fact))
+        if grid[0] * grid[1] > MAX_CELLS:  # (non-positive sizes: the checks)
+            raise InputError(f"{fact}: more than {MAX_CELLS} cells, the bound of this tool{_at(inst, fact)}")
         if inst.grid is not None and inst.grid != grid:
             raise InputError(f"{fact}: a second grid/2 fact{_at(inst, fact)}")
         inst.grid = grid
@@ -328,6 +341,8 @@ def _graph_fact(inst: Instance, fact: Symbol, vertex_set: Dict[Vertex, None],
         inst.obstacles.add(args[0])
     else:
         m = _number(inst, args[0], fact)
+        if m > MAX_MAKESPAN:  # (a negative one: the checks)
+            raise InputError(f"{fact}: above {MAX_MAKESPAN}, the bound of this tool{_at(inst, fact)}")
         if inst.makespan is not None and inst.makespan != m:
             raise InputError(f"{fact}: a second makespan/1 fact (makespan({inst.makespan}) given too){_at(inst, fact)}")
         inst.makespan = m
