@@ -144,13 +144,20 @@ class Base:
         """Replan ``agents`` with collisions against ``nc`` as weak constraints.
 
         The optimisation of step 3c, also the retime tier's tentative plans;
-        bounded by ``--expand-budget`` conflicts.
+        bounded by ``--expand-budget`` conflicts.  If the budget runs out
+        before any plan is found, one call without the bound decides: a
+        budget never turns into a claim of unsolvability.
         """
         self.parts.activate(slots, nc)
         soft = ext("soft")
         self.parts.g.set(soft, True)
+        assume = self.replanning(slots, agents)
         try:
-            return self.solve(self.replanning(slots, agents), optimize=True, budget=self.opts.expand_budget)
+            best = self.solve(assume, optimize=True, budget=self.opts.expand_budget)
+            if best.sat is None:
+                self.record.all_proven = False
+                best = self.solve(assume)
+            return best
         finally:
             self.parts.g.set(soft, False)
 
@@ -199,8 +206,6 @@ class Steps(Base):
             best = self.solve_soft(slots, conflict, nc)
             if best.sat:
                 break
-            if best.sat is None:  # the budget ran out before any plan was found
-                raise Unsolvable(None)
             self.widen(f"step 3c: C={names(conflict)} cannot be planned together", t)
         self.record.all_proven = self.record.all_proven and best.proven
         self.record.metrics["expansions"] += 1

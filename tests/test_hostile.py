@@ -95,3 +95,14 @@ def test_numbers_that_do_not_fit_are_refused(tmp_path: Path, text: str, says: st
     proc = dmapf(str(inst))
     assert proc.returncode == INVALID, proc.stderr
     assert proc.stderr.startswith("dmapf: invalid input: ") and says in proc.stderr, proc.stderr
+
+
+def test_a_tiny_expansion_budget_is_not_a_proof(tmp_path: Path) -> None:
+    """Issue 19, class 5: --expand-budget 1 ran out before any plan and exited 20
+    ("proven unsolvable"); now one unbounded call decides, and figure 2 is solved."""
+    out = tmp_path / "r.lp"
+    figure2 = ROOT / "instances" / "figure2.lp"
+    proc = dmapf(str(figure2), "--expand-budget", "1", "--out", str(out))
+    assert proc.returncode == SOLVED, proc.stderr
+    res = read(str(out))
+    assert res.status == "solved" and validate(load_text(figure2.read_text()), res) == []
