@@ -28,7 +28,7 @@ from __future__ import annotations
 import ctypes
 import itertools
 import time
-from typing import Dict, Iterable, List, Optional, Sequence, Set, Tuple
+from typing import Any, Dict, Iterable, List, Optional, Sequence, Set, Tuple
 
 import clingo
 from clingo.symbol import Number, Symbol
@@ -36,7 +36,7 @@ from clingo.symbol import Number, Symbol
 from dmapf import retime as retiming
 from dmapf.conflicts import collisions
 from dmapf.events import Event, of_instance
-from dmapf.grounding import Grounder, Outcome, Stopped, Stopper
+from dmapf.grounding import Grounder, Outcome, Settings, Stopped, Stopper, add_up, settings
 from dmapf.instance import Instance
 from dmapf.options import EXIT_INTERRUPTED, EXIT_OPTIMAL, EXIT_SOLVED, EXIT_UNSAT, STRATEGIES, Options  # noqa: F401
 from dmapf.parts import Parts, ext
@@ -75,6 +75,9 @@ class Base:
         self.state = State(inst, opts.horizon, vanish=opts.on_goal == "vanish")
         self.record = Record()
         self.spent = {"ground_ms": 0, "solve_ms": 0, "solve_calls": 0}
+        #: clasp's statistics of the Controls a rebuild freed; their clingo settings
+        self.spent_stats: Dict[str, Any] = {}
+        self.settings: Settings = {}
         self.parts = self.fresh_parts()
         self.bound = self.first_bound()
         #: each agent's plan before the current event changed it
@@ -84,8 +87,9 @@ class Base:
     def fresh_parts(self) -> Parts:
         """A new Control with the graph grounded, and no parts yet."""
         retime = self.opts.strategy == "retime"
-        grounder = Grounder(self.inst, self.stopper, retime=retime, args=self.args, ctl=self._ctl)
-        self._ctl = None  # a rebuild makes a new Control with the same solver threads
+        grounder = Grounder(self.inst, self.stopper, retime=retime, args=self.args, ctl=self._ctl,
+                            like=self.settings)
+        self._ctl = None  # a rebuild makes a new Control with the same clingo settings
         return Parts(grounder, self.state, vanish=self.opts.on_goal == "vanish")
 
     def first_bound(self) -> Bound:
@@ -674,7 +678,8 @@ class Method(Strategies):
         g = self.parts.g
         for key, value in (("ground_ms", g.ground_ms), ("solve_ms", g.solve_ms), ("solve_calls", g.solve_calls)):
             self.spent[key] += value
-        self.args = [f"--parallel-mode={g.ctl.configuration.solve.parallel_mode}"]
+        self.spent_stats = add_up(self.spent_stats, g.statistics())
+        self.settings = settings(g.ctl)
         del g
         self.parts = self.fresh_parts()  # the old Control is freed here
         release_memory()
@@ -762,6 +767,10 @@ class Method(Strategies):
                 "solve_ms": self.spent["solve_ms"] + g.solve_ms,
                 "solve_calls": self.spent["solve_calls"] + g.solve_calls}
 
+    def statistics(self) -> Dict[str, Any]:
+        """clasp's statistics summed over every solve call of the run (``--stats``)."""
+        return add_up(self.spent_stats, self.parts.g.statistics())
+
     def result(self) -> Result:
         """The result contract of the run so far."""
         return result(self.inst, self.state, self.record, self.opts.on_goal == "vanish", self.timing())
@@ -775,7 +784,7 @@ def solve(inst: Instance, opts: Options, stopper: Stopper, log: EventLog,
     try:
         method.run()
     except Stopped:
-        method.record.status = "unsolved"
+        method.record.status = "interrupted"
         log.add("stop", -1, "stopped by the time limit or a signal")
         code = EXIT_INTERRUPTED
         # keep every plan that was committed; name the agents left unplaced

@@ -7,11 +7,11 @@ the time limit and the signals into every solve call.
 """
 from __future__ import annotations
 
-import argparse
+import math
 import os
 import signal
 import sys
-from typing import Callable, Iterable, List, Optional, Sequence, Tuple
+from typing import Callable, Dict, Iterable, List, Optional, Sequence, Tuple
 
 import clingo
 import clingo.application
@@ -20,9 +20,10 @@ from clingo.symbol import String
 import control
 from . import __version__, checks
 from .events import of_batch
-from .grounding import Stopped, Stopper
+from .grounding import Stopped, Stopper, clingo_options
 from .instance import EXIT_INVALID, InputError, Instance, from_symbols, load, load_text, read_texts
-from .options import EXIT_SOLVED, EXIT_UNSAT, INITIAL, STRATEGIES, Options
+from .options import EXIT_INTERRUPTED, EXIT_SOLVED, EXIT_UNSAT, INITIAL, STRATEGIES, Options
+from .printer import Printer
 from .report import EventLog, summary
 from .result import Result, write as write_result
 
@@ -64,19 +65,42 @@ def check_out(out: str, inputs: Sequence[str]) -> None:
 def run(inst: Instance, opts: Options, stopper: Optional[Stopper] = None, log: Optional[EventLog] = None,
         args: Sequence[str] = (), ctl: Optional[clingo.Control] = None) -> Tuple[Result, int]:
     """Run the method on a checked instance: the result (with meta) and the exit code."""
-    stopper = stopper or Stopper(opts.time_limit)
-    log = log if log is not None else EventLog(stderr if opts.trace else None)
-    res, code, _method = control.solve(inst, opts, stopper, log, args, ctl)
-    add_meta(res, inst, opts)
+    res, code, _method = execute(inst, opts, stopper, log, args, ctl)
     return res, code
 
 
-def add_meta(res: Result, inst: Instance, opts: Options) -> None:
-    """Provenance: version, strategy, options, instance hash."""
-    res.meta.update(version=__version__, strategy=opts.strategy,
-                    options=" ".join(f"{k}={v}" for k, v in sorted(vars(opts).items())
-                                     if k not in ("out", "trace", "snapshots")),
+def execute(inst: Instance, opts: Options, stopper: Optional[Stopper] = None, log: Optional[EventLog] = None,
+            args: Sequence[str] = (), ctl: Optional[clingo.Control] = None
+            ) -> Tuple[Result, int, "control.Method"]:
+    """:func:`run`, also returning the run itself (its statistics, its state)."""
+    stopper = stopper or Stopper(opts.time_limit)
+    log = log if log is not None else EventLog(stderr if opts.trace else None)
+    res, code, method = control.solve(inst, opts, stopper, log, args, ctl)
+    add_meta(res, inst, opts, method.parts.g.ctl)
+    return res, code, method
+
+
+#: clingo settings the method itself changes for its solve calls
+METHOD_SETS = ("solve.solve_limit", "solve.opt_mode")
+#: options that are not part of a run's provenance
+NOT_META = ("out", "trace", "snapshots")
+
+
+def add_meta(res: Result, inst: Instance, opts: Options, ctl: Optional[clingo.Control] = None) -> None:
+    """Provenance as clean terms: versions, every option (dmapf's and clingo's
+    changed ones), the seed and the instance hash."""
+    res.meta.update(version=__version__, clingo_version=clingo.__version__, strategy=opts.strategy,
                     instance_sha256=inst.sha256)
+    for key, value in sorted(vars(opts).items()):
+        if key not in NOT_META:
+            res.meta[f"option({key})"] = "none" if value is None else str(value).lower() \
+                if isinstance(value, bool) else str(value)
+    if ctl is not None:
+        res.meta["seed"] = str(ctl.configuration.solver.seed)
+        for key, value in clingo_options(ctl).items():
+            if key in METHOD_SETS:
+                continue
+            res.meta[f"clingo({String(key)})"] = value
 
 
 def solve_text(text: str, opts: Options, args: Sequence[str] = (),
@@ -91,74 +115,158 @@ def solve_text(text: str, opts: Options, args: Sequence[str] = (),
 
 # -- the command line -------------------------------------------------------------
 
-def parser() -> argparse.ArgumentParser:
-    """dmapf's own options; every other option goes to clingo."""
-    ap = argparse.ArgumentParser(
-        prog="dmapf", add_help=False,
-        description="Dynamic MAPF by conflict resolution (Atiq, Patoglu, Erdem, ICLP 2020).",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    ap.add_argument("--strategy", choices=STRATEGIES, default="conflict",
-                    help="conflict resolution, the paper's subset enumeration, the replan-all "
-                         "baseline, the global min-change optimum, or retime-then-conflict")
-    ap.add_argument("--out", default=None, help="write the result facts to this file (atomically)")
-    ap.add_argument("--trace", action="store_true", help="print the conflict-set walk-through on stderr")
-    ap.add_argument("--on-goal", choices=("stay", "vanish"), default="stay",
-                    help="agents wait at their goal, or leave the map there (online MAPF)")
-    ap.add_argument("--horizon", choices=("absolute", "relative"), default="absolute",
-                    help="every agent done by M, or by its join time + M")
-    ap.add_argument("--quality", choices=("soc", "any"), default="soc",
-                    help="optimise the sum of costs of replanned agents, or take the first plan")
-    ap.add_argument("--slack", default="4",
-                    help="detour bound of a replanned agent beyond its shortest path "
-                         "(an integer, or 'full'); grown when no plan exists")
-    ap.add_argument("--corridor", default="2",
-                    help="cells within this distance of one shortest route (an integer, or 'full'); "
-                         "grows with the detour bound")
-    ap.add_argument("--initial", choices=INITIAL, default="batches",
-                    help="plain MAPF: insert the team batch by batch with the method, or plan it "
-                         "jointly with proofs of the smallest horizon and the optimal sum of costs")
-    ap.add_argument("--batch", type=int, default=8, help="agents per batch of --initial batches")
-    ap.add_argument("--soc-budget", type=int, default=20000,
-                    help="conflicts for the sum-of-costs phase (deterministic bound)")
-    ap.add_argument("--expand-budget", type=int, default=200000,
-                    help="conflicts for the expansion step 3c")
-    ap.add_argument("--repair", action="store_true",
-                    help="accept existing paths that conflict with each other and resolve them")
-    ap.add_argument("--time-limit", type=float, default=None,
-                    help="seconds; stop cleanly with the plans found so far")
-    ap.add_argument("--online", action="store_true",
-                    help="after planning the instance, read event batches on stdin, each ended by a "
-                         "line '---', and answer each on stdout (README 'Online mode')")
-    ap.add_argument("--help", "-h", action="store_true", help="show this help and clingo's")
-    return ap
+GROUP = "dmapf Options"
+
+#: dmapf's options with an argument: (name, argument, help); the defaults come
+#: from :class:`Options`, the values are checked by :func:`options_from`
+OPTIONS: List[Tuple[str, str, str]] = [
+    ("strategy", "<name>", "Resolve conflicts by {" + "|".join(STRATEGIES) + "}:\n"
+     "      conflict  : the conflict-set method, one call per subset size\n"
+     "      enumerate : the paper's enumeration of subsets\n"
+     "      replan-all: replan the whole team (baseline)\n"
+     "      min-change: the fewest changed agents (global optimum)\n"
+     "      retime    : retime along the old routes, then conflict"),
+    ("out", "<file>", "Write the result facts to <file> (atomically)"),
+    ("on-goal", "<mode>", "Agents {stay|vanish} at their goal"),
+    ("horizon", "<mode>", "Every agent done by {absolute: the makespan|relative: join time + makespan}"),
+    ("quality", "<q>", "{soc: optimise the sum of costs of replanned agents|any: first plan}"),
+    ("slack", "<n>", "Detour bound beyond the shortest path, an integer or 'full'; grown when no plan exists"),
+    ("corridor", "<n>", "Cells within <n> of one shortest route, an integer or 'full'; grows with the bound"),
+    ("initial", "<mode>", "Plain MAPF: {batches: insert the team batch by batch|joint: plan it jointly}"),
+    ("batch", "<n>", "Agents per batch of --initial=batches"),
+    ("soc-budget", "<n>", "Conflicts for the sum-of-costs phase (deterministic bound)"),
+    ("expand-budget", "<n>", "Conflicts for the expansion step 3c"),
+]
+#: dmapf's flags: (name, help)
+FLAGS: List[Tuple[str, str]] = [
+    ("trace", "Print the conflict-set walk-through on stderr"),
+    ("repair", "Accept existing paths that conflict with each other and resolve them"),
+    ("online", "After the instance, answer event batches on stdin (README 'Online mode')"),
+]
+#: solve settings the method sets per call: a user's value would be ignored
+REFUSED = {"models": ("-1", "--models/-n"), "enum_mode": ("auto", "--enum-mode/-e"),
+           "project": ("no", "--project"), "opt_mode": ("opt", "--opt-mode"),
+           "solve_limit": ("umax,umax", "--solve-limit")}
+#: clingo options that bypass the method (print the ground program, ...)
+REFUSED_ARGS = ("--mode", "--text", "--pre", "--output", "--lemma-in")
+
+
+def _count(value: str, name: str, least: int) -> int:
+    """An integer option of at least ``least``."""
+    try:
+        number = int(value)
+    except ValueError:
+        raise InputError(f"--{name} must be an integer, not {value!r}") from None
+    if number < least:
+        raise InputError(f"--{name} must be at least {least}, not {number}")
+    return number
 
 
 def _bound(value: str, name: str) -> Optional[int]:
-    """An integer option that may be ``full``."""
-    if str(value) == "full":
+    """A bound that may be ``full``."""
+    return None if value == "full" else _count(value, name, 0)
+
+
+def _choice(value: str, name: str, choices: Sequence[str]) -> str:
+    if value not in choices:
+        raise InputError(f"--{name} must be one of {', '.join(choices)}, not {value!r}")
+    return value
+
+
+def time_limit(value: Optional[str]) -> Optional[float]:
+    """``--time-limit``: seconds, a finite number; 0 means none (as in clingo)."""
+    if value is None:
         return None
     try:
-        return int(value)
+        seconds = float(value)
     except ValueError:
-        raise InputError(f"--{name} must be an integer or 'full', not {value!r}") from None
+        raise InputError(f"--time-limit must be a number of seconds, not {value!r}") from None
+    if not math.isfinite(seconds) or seconds < 0:
+        raise InputError(f"--time-limit must be a finite number of seconds >= 0, not {value!r}")
+    return seconds or None
 
 
-def options_from(ns: argparse.Namespace) -> Options:
-    """Options from parsed arguments (raises :class:`InputError`)."""
-    return Options(strategy=ns.strategy, out=ns.out, trace=ns.trace, on_goal=ns.on_goal,
-                   horizon=ns.horizon, quality=ns.quality, slack=_bound(ns.slack, "slack"),
-                   corridor=_bound(ns.corridor, "corridor"), initial=ns.initial, batch=ns.batch,
-                   soc_budget=ns.soc_budget, expand_budget=ns.expand_budget, repair=ns.repair,
-                   time_limit=ns.time_limit, online=ns.online)
+def options_from(values: Dict[str, str], flags: Dict[str, bool], limit: Optional[float] = None) -> Options:
+    """Options from the command line's raw values (raises :class:`InputError`)."""
+    d = Options()
+    get = values.get
+    return Options(
+        strategy=_choice(get("strategy", d.strategy), "strategy", STRATEGIES),
+        out=get("out"), trace=flags.get("trace", False), repair=flags.get("repair", False),
+        online=flags.get("online", False),
+        on_goal=_choice(get("on-goal", d.on_goal), "on-goal", ("stay", "vanish")),
+        horizon=_choice(get("horizon", d.horizon), "horizon", ("absolute", "relative")),
+        quality=_choice(get("quality", d.quality), "quality", ("soc", "any")),
+        slack=_bound(get("slack", str(d.slack)), "slack"),
+        corridor=_bound(get("corridor", str(d.corridor)), "corridor"),
+        initial=_choice(get("initial", d.initial), "initial", INITIAL),
+        batch=_count(get("batch", str(d.batch)), "batch", 1),
+        soc_budget=_count(get("soc-budget", str(d.soc_budget)), "soc-budget", 1),
+        expand_budget=_count(get("expand-budget", str(d.expand_budget)), "expand-budget", 1),
+        time_limit=limit)
+
+
+def refuse(ctl: clingo.Control) -> None:
+    """Refuse clingo options that make no sense for one final plan set."""
+    solve = ctl.configuration.solve
+    for key, (default, option) in REFUSED.items():
+        if getattr(solve, key) != default:
+            raise InputError(f"{option} is not supported: dmapf computes one final set of plans "
+                             f"and sets this itself for each of its solve calls")
+
+
+def take(argv: List[str], name: str, short: str = "") -> Tuple[List[str], Optional[str]]:
+    """Remove ``--name=V``/``--name V`` (or ``-sV``) from ``argv``; its last value."""
+    rest: List[str] = []
+    value: Optional[str] = None
+    i = 0
+    while i < len(argv):
+        arg = argv[i]
+        if arg == f"--{name}" and i + 1 < len(argv):
+            value, i = argv[i + 1], i + 2
+            continue
+        if arg.startswith(f"--{name}="):
+            value = arg.split("=", 1)[1]
+        elif short and arg.startswith(short):
+            value = arg[len(short):].lstrip("=") or ""
+        else:
+            rest.append(arg)
+        i += 1
+    return rest, value
+
+
+def printer_from(argv: List[str]) -> Tuple[List[str], Printer]:
+    """Take clingo's ``--outf`` and ``-q`` from ``argv``: dmapf prints the one
+    final answer itself, in that format (:mod:`dmapf.printer`)."""
+    argv, outf = take(argv, "outf")
+    argv, quiet = take(argv, "quiet", "-q")
+    if outf not in (None, "0", "1", "2", "3"):
+        raise InputError(f"--outf must be 0, 1, 2 or 3, not {outf!r}")
+    if quiet is not None and quiet.split(",")[0] not in ("", "0", "1", "2"):
+        raise InputError(f"--quiet must be 0, 1 or 2, not {quiet!r}")
+    for arg in argv:
+        if arg.split("=", 1)[0] in REFUSED_ARGS:
+            raise InputError(f"{arg.split('=', 1)[0]} is not supported: it bypasses the method "
+                             f"(use clingo main.lp to see the ground program)")
+    silent = quiet is not None and quiet.split(",")[0] in ("", "2")
+    return argv, Printer(int(outf or 0), quiet=silent)
 
 
 def install_signals(stopper: Stopper) -> None:
-    """SIGINT/SIGTERM request a clean stop (result written, plans kept)."""
-    def handler(_sig: int, _frame: object) -> None:
+    """SIGINT, SIGTERM and SIGALRM (clingo's ``--time-limit``) request a clean
+    stop: the running solve call is cancelled, the result written.  A second
+    SIGINT or SIGTERM ends the process at once (a result file is never partial)."""
+    def stop(_sig: int, _frame: object) -> None:
         stopper.flag = True
 
-    signal.signal(signal.SIGINT, handler)
-    signal.signal(signal.SIGTERM, handler)
+    def again(sig: int, frame: object) -> None:
+        if stopper.flag and sig != signal.SIGALRM:
+            stderr("dmapf: stopped again: exiting without writing the result")
+            os._exit(EXIT_INTERRUPTED)
+        stop(sig, frame)
+
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGALRM):
+        signal.signal(sig, again)
 
 
 class DmapfApp(clingo.application.Application):
@@ -167,54 +275,70 @@ class DmapfApp(clingo.application.Application):
     program_name = "dmapf"
     version = __version__
 
-    def __init__(self, opts: Options) -> None:
-        self.opts = opts
-        self.code = 0
+    def __init__(self, printer: Printer, limit: Optional[float] = None) -> None:
+        self.printer, self.limit = printer, limit
+        self.values: Dict[str, str] = {}
+        self.flags = {name: clingo.application.Flag(False) for name, _ in FLAGS}
+        self.code = EXIT_INVALID
+        self.started = False
+
+    def register_options(self, options: clingo.application.ApplicationOptions) -> None:
+        """dmapf's options, with their defaults, in clingo's help."""
+        defaults = vars(Options())
+        for name, argument, text in OPTIONS:
+            default = defaults.get(name.replace("-", "_"))
+            shown = "none" if default is None else default
+            options.add(GROUP, name, f"{text} [{shown}]", self._setter(name), argument=argument)
+        for name, text in FLAGS:
+            options.add_flag(GROUP, name, text, self.flags[name])
+
+    def _setter(self, name: str) -> Callable[[str], bool]:
+        def parse(value: str) -> bool:
+            self.values[name] = value  # checked in main, to exit 65 with a clear message
+            return True
+        return parse
 
     def print_model(self, model: clingo.Model, printer: Callable[[], None]) -> None:
         """Models of intermediate solve calls are not printed."""
 
     def main(self, ctl: clingo.Control, files: Sequence[str]) -> None:
-        """Check the input, run the method, write the result."""
-        if not files:
-            stderr("dmapf: invalid input: no instance file given")
-            self.code = EXIT_INVALID
-            return
+        """Check the options and the input, run the method, print and write the result."""
+        self.started = True
         try:
-            inst = load_checked(files, self.opts)
+            refuse(ctl)
+            opts = options_from(self.values, {k: f.flag for k, f in self.flags.items()}, self.limit)
+            if not files:
+                raise InputError("no instance file given")
+            inst = load_checked(files, opts)
         except InputError as err:
             stderr(f"dmapf: invalid input: {err}")
-            self.code = EXIT_INVALID
             return
-        stopper = Stopper(self.opts.time_limit)
+        stopper = Stopper(opts.time_limit)
         install_signals(stopper)
-        if self.opts.online:
-            self.code = online_session(inst, self.opts, stopper, ctl, sys.stdin, sys.stdout)
+        if opts.online:
+            self.code = online_session(inst, opts, stopper, ctl, sys.stdin, sys.stdout)
             return
-        res, self.code = run(inst, self.opts, stopper, ctl=ctl)
-        if self.opts.out:
-            write_result(self.opts.out, res)
-        print(summary(res))
+        res, self.code, method = execute(inst, opts, stopper, ctl=ctl)
+        if opts.out:
+            write_result(opts.out, res)
+        self.printer.stats = ctl.configuration.stats != "0"
+        self.printer.final(res, files, method.statistics())
 
 
 def cli(argv: Optional[Sequence[str]] = None) -> None:
     """The ``dmapf`` command: ``dmapf INSTANCE.lp... [options] [clingo options]``."""
-    argv = list(sys.argv[1:] if argv is None else argv)
-    ns, rest = parser().parse_known_args(argv)
-    if ns.help:
-        parser().print_help()
-        print("\nclingo's options follow:\n", flush=True)
-        rest = ["--help"]
+    args = list(sys.argv[1:] if argv is None else argv)
     try:
-        opts = options_from(ns)
+        args, limit = take(args, "time-limit")
+        args, printer = printer_from(args)
+        app = DmapfApp(printer, time_limit(limit))
     except InputError as err:
         stderr(f"dmapf: invalid input: {err}")
         sys.exit(EXIT_INVALID)
-    app = DmapfApp(opts)
-    clingo_code = clingo.application.clingo_main(app, ["--outf=3"] + rest if "--help" not in rest else rest)
-    if ns.help:
-        sys.exit(0)
-    sys.exit(app.code if app.code else clingo_code)
+    code = clingo.application.clingo_main(app, ["--outf=3", *args])
+    if not app.started:  # --help, --version, or an option clingo refused (its exit 1)
+        sys.exit(0 if code == 0 else EXIT_INVALID)
+    sys.exit(app.code)
 
 
 # -- online mode --------------------------------------------------------------------
@@ -297,7 +421,9 @@ def clingo_main_entry(prg: clingo.Control) -> None:
         stderr(f"dmapf: invalid input: {err}")
         sys.stdout.flush()
         os._exit(EXIT_INVALID)
-    res, _code = run(inst, opts)
+    stopper = Stopper()
+    install_signals(stopper)  # SIGINT, SIGTERM and clingo's --time-limit (SIGALRM)
+    res, _code = run(inst, opts, stopper)
     if opts.out:
         write_result(opts.out, res)
     final = "".join(f"{s}." for s in res.symbols() if s.name in ("plan", "status", "changed", "unplaced", "metric"))

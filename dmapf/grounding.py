@@ -13,7 +13,7 @@ from __future__ import annotations
 import os
 import time
 from dataclasses import dataclass, field
-from typing import Any, Dict, List, Optional, Sequence, Tuple
+from typing import Any, Dict, Iterator, List, Optional, Sequence, Tuple
 
 import clingo
 import clingo.ast
@@ -84,14 +84,82 @@ def load_dl_theory(ctl: clingo.Control) -> Any:
     return theory
 
 
+Leaf = Tuple[Tuple[Any, ...], str]
+
+
+def _leaves(conf: clingo.Configuration, path: Tuple[Any, ...] = ()) -> Iterator[Leaf]:
+    """Every (path, value) of a configuration; arrays (``solver``) by index."""
+    for key in conf.keys or ():
+        value = getattr(conf, key)
+        if not isinstance(value, clingo.Configuration):
+            yield path + (key,), value
+        elif len(value) > 0:
+            for i in range(len(value)):
+                yield from _leaves(value[i], path + (key, i))
+        else:
+            yield from _leaves(value, path + (key,))
+
+
+def _at(conf: Any, path: Sequence[Any]) -> Any:
+    """The configuration node at ``path``."""
+    for step in path:
+        conf = conf[step] if isinstance(step, int) else getattr(conf, step)
+    return conf
+
+
+Settings = Dict[Tuple[Any, ...], str]
+
+
+def settings(ctl: clingo.Control) -> Settings:
+    """The configuration entries of ``ctl`` (first solver) that differ from
+    clingo's defaults: what the user's clingo options changed."""
+    plain = clingo.Control(["--warn=none"])  # kept alive while its configuration is read
+    default = dict(_leaves(plain.configuration))
+    return {path: value for path, value in _leaves(ctl.configuration)
+            if all(p == 0 for p in path if isinstance(p, int))
+            and value is not None and default.get(path) != value}
+
+
+def clingo_options(ctl: clingo.Control) -> Dict[str, str]:
+    """:func:`settings` by dotted name (``solver.rand_freq``), for ``meta/2``."""
+    return {".".join(str(p) for p in path if not isinstance(p, int)): value
+            for path, value in settings(ctl).items()}
+
+
+def apply_settings(ctl: clingo.Control, changed: Settings) -> None:
+    """Give a new Control the settings of an old one (a rebuild keeps the
+    clingo options; threads beyond the first follow clingo's portfolio)."""
+    for path, value in changed.items():
+        owner = _at(ctl.configuration, [p for p in path[:-1] if not isinstance(p, int)])
+        if getattr(owner, path[-1]) != value:
+            setattr(owner, path[-1], value)
+
+
+def add_up(total: Dict[str, Any], part: Dict[str, Any]) -> Dict[str, Any]:
+    """Sum the numbers of two statistics trees (lists and strings are kept from ``part``)."""
+    out = dict(total)
+    for key, value in part.items():
+        if isinstance(value, dict):
+            out[key] = add_up(total.get(key, {}), value)
+        elif isinstance(value, (int, float)):
+            out[key] = total.get(key, 0) + value
+        else:
+            out[key] = value
+    return out
+
+
 class Grounder:
     """One Control with the encodings and the graph grounded (``base``)."""
 
     def __init__(self, inst: Instance, stopper: Stopper, retime: bool = False,
-                 args: Sequence[str] = (), ctl: Optional[clingo.Control] = None) -> None:
+                 args: Sequence[str] = (), ctl: Optional[clingo.Control] = None,
+                 like: Optional[Settings] = None) -> None:
         self.stopper = stopper
-        #: a Control made by clingo's application (with its options), or a new one
+        #: a Control made by clingo's application (with its options), or a new
+        #: one with ``args`` and the settings ``like`` of the Control it replaces
         self.ctl = ctl if ctl is not None else clingo.Control(["--warn=none", *args])
+        if like:
+            apply_settings(self.ctl, like)
         for path in ENCODINGS:
             self.ctl.load(path)
         self.theory = load_dl_theory(self.ctl) if retime else None
@@ -101,6 +169,14 @@ class Grounder:
         self.solve_ms = 0
         self.solve_calls = 0
         self.ground(graph_facts(inst), [("base", [])])
+
+    def statistics(self) -> Dict[str, Any]:
+        """clasp's statistics of this Control summed over its solve calls, and
+        the size of its program (empty unless ``--stats``)."""
+        if self.ctl.configuration.stats == "0" or not self.solve_calls:
+            return {}
+        stats = self.ctl.statistics
+        return {"accu": stats["accu"], "problem": stats["problem"]["lp"]}
 
     def ground(self, facts: str, parts: List[Tuple[str, Sequence[Symbol]]]) -> int:
         """Add ``facts`` as a fresh part and ground it with ``parts``; its number."""

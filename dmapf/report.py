@@ -173,21 +173,35 @@ def result(inst: Instance, state: State, rec: Record, vanish: bool, timing: Dict
                   unplaced=list(rec.unplaced), unreachable=list(rec.unreachable), events=list(rec.events))
 
 
+def entries(cells: Cells) -> List[str]:
+    """A plan as ``t:cell`` entries; a run of waits becomes ``t1-t2:cell``."""
+    out: List[str] = []
+    times = sorted(cells)
+    i = 0
+    while i < len(times):
+        j = i
+        while j + 1 < len(times) and times[j + 1] == times[j] + 1 and cells[times[j + 1]] == cells[times[i]]:
+            j += 1
+        span = f"{times[i]}" if i == j else f"{times[i]}-{times[j]}"
+        out.append(f"{span}:{cells[times[i]]}")
+        i = j + 1
+    return out
+
+
+def table(res: Result) -> List[str]:
+    """The time-indexed plan table: a row per agent, labels padded to one width."""
+    rows = [(f"agent {a}{' (changed)' if a in res.changed else ''}", " ".join(entries(res.plans[a])))
+            for a in sorted(res.plans)]
+    rows += [(f"agent {a}", "unplaced") for a in res.unplaced]
+    rows += [(f"agent {a}", "goal unreachable") for a in res.unreachable]
+    width = max((len(label) for label, _ in rows), default=0)
+    return [f"{label.ljust(width)}  {text}" for label, text in rows]
+
+
 def summary(res: Result) -> str:
-    """A readable summary: one line per agent, then the metrics."""
-    lines = []
-    for a in sorted(res.plans):
-        cells = res.plans[a]
-        path = " ".join(str(cells[t]) for t in sorted(cells))
-        mark = " (changed)" if a in res.changed else ""
-        lines.append(f"agent {a}{mark}: {path}")
-    for a in res.unplaced:
-        lines.append(f"agent {a}: unplaced")
-    for a in res.unreachable:
-        lines.append(f"agent {a}: goal unreachable")
+    """The one-line summary: status and the main metrics."""
     m = res.metrics
-    lines.append(f"status: {res.status}; agents {m.get('agents')}, changed {m.get('changed')}, "
-                 f"makespan {m.get('makespan')}, soc {m.get('soc')} (lower bound {m.get('soc_lb')}), "
-                 f"|C| {m.get('conflict_set')}, |S| {m.get('subset')}, solve calls {m.get('solve_calls')}, "
-                 f"time {m.get('time_ms')} ms (ground {m.get('ground_ms')}, solve {m.get('solve_ms')})")
-    return "\n".join(lines)
+    return (f"status: {res.status}; agents {m.get('agents')}, changed {m.get('changed')}, "
+            f"makespan {m.get('makespan')}, soc {m.get('soc')} (lower bound {m.get('soc_lb')}), "
+            f"|C| {m.get('conflict_set')}, |S| {m.get('subset')}, solve calls {m.get('solve_calls')}, "
+            f"time {m.get('time_ms')} ms (ground {m.get('ground_ms')}, solve {m.get('solve_ms')})")

@@ -11,7 +11,7 @@ import tempfile
 from dataclasses import dataclass, field
 from typing import Dict, Iterable, List, Set, Tuple
 
-from clingo.symbol import Function, Number, String, Symbol, SymbolType
+from clingo.symbol import Function, Number, String, Symbol, SymbolType, parse_term
 
 Agent = Symbol
 Vertex = Symbol
@@ -38,7 +38,7 @@ class Result:
         """The result as a list of facts, in a deterministic order."""
         out: List[Symbol] = []
         for key in sorted(self.meta):
-            out.append(Function("meta", [Function(key), String(self.meta[key])]))
+            out.append(Function("meta", [parse_term(key), String(self.meta[key])]))
         out.append(Function("status", [Function(self.status)]))
         for agent in sorted(self.plans):
             for time in sorted(self.plans[agent]):
@@ -359,8 +359,9 @@ def _add_fact(res: Result, sym: Symbol, name: str, args: List[Symbol]) -> None:
         res.unreachable.append(args[0])
     elif name == "metric" and arity == 2 and _is_name(args[0]) and _is_int(args[1]):
         res.metrics.setdefault(args[0].name, args[1].number)
-    elif name == "meta" and arity == 2 and _is_name(args[0]) and args[1].type == SymbolType.String:
-        res.meta.setdefault(args[0].name, args[1].string)
+    elif name == "meta" and arity == 2 and args[0].type == SymbolType.Function \
+            and args[1].type == SymbolType.String:
+        res.meta.setdefault(str(args[0]), args[1].string)
     elif name == "event_result" and arity == 4 and all(_is_int(args[i]) for i in (0, 2, 3)) \
             and _is_name(args[1]):
         res.events.append((args[0].number, args[1].name, args[2].number, args[3].number))

@@ -156,6 +156,13 @@ def _is_name(sym: Symbol) -> bool:
     return sym.type == SymbolType.Function and sym.positive and bool(sym.name) and not sym.arguments
 
 
+def _is_meta_key(sym: Symbol) -> bool:
+    """``option(NAME)`` (a dmapf option) or ``clingo("NAME")`` (a clingo setting)."""
+    return sym.type == SymbolType.Function and len(sym.arguments) == 1 and (
+        (sym.name == "option" and _is_name(sym.arguments[0]))
+        or (sym.name == "clingo" and sym.arguments[0].type == SymbolType.String))
+
+
 def _shape_problem(fact: Symbol) -> Optional[str]:
     """Why a contract fact is malformed (an argument of the wrong type), or ``None``."""
     args = fact.arguments
@@ -163,8 +170,10 @@ def _shape_problem(fact: Symbol) -> Optional[str]:
         return f"the time {args[1]} is not an integer"
     if fact.name == "status" and not _is_name(args[0]):
         return f"the status {args[0]} is not one of {', '.join(STATUSES)}"
-    if fact.name in ("metric", "meta") and not _is_name(args[0]):
+    if fact.name == "metric" and not _is_name(args[0]):
         return f"the name {args[0]} is not a constant"
+    if fact.name == "meta" and not (_is_name(args[0]) or _is_meta_key(args[0])):
+        return f"the key {args[0]} is not a constant, option(NAME) or clingo(\"NAME\")"
     if fact.name == "metric" and not _is_int(args[1]):
         return f"the value {args[1]} is not an integer"
     if fact.name == "meta" and args[1].type != SymbolType.String:

@@ -79,7 +79,7 @@ def viewer_data(inst: Instance, res: Result, title: str = "") -> Dict:
     colors = render.agent_colors(agents)
     new = render.new_agents(inst)
     horizon = max(render._horizon(res), max(inst.joins.values(), default=0))
-    vanish = "on_goal=vanish" in res.meta.get("options", "")
+    vanish = res.meta.get("option(on_goal)") == "vanish"
     times = event_times(inst, res)
     out_agents = []
     for a in agents:

@@ -142,7 +142,8 @@ def test_figure1_cli_meta_and_trace(tmp_path: Path) -> None:
     assert res.meta["instance_sha256"] == hashlib.sha256(FIGURE1.read_bytes()).hexdigest()
     assert res.meta["strategy"] == "conflict"
     assert res.meta["version"]
-    assert "slack=4" in res.meta["options"] and "on_goal=stay" in res.meta["options"]
+    assert res.meta["option(slack)"] == "4" and res.meta["option(on_goal)"] == "stay"
+    assert res.meta["clingo_version"] == clingo.__version__ and res.meta["seed"]
     assert sorted(os.listdir(tmp_path)) == ["res.lp"]
     # the step 1 plan of agent 1 waits one more step below its goal
     assert [str(res.plans[clingo.Number(1)][t]) for t in range(4)] == ["(2,1)", "(2,1)", "(2,1)", "(2,0)"]
@@ -159,7 +160,7 @@ def test_figure1_clingo_main_lp(tmp_path: Path) -> None:
     assert printed.status == "solved" and printed.changed == {clingo.Number(1)}
     written = read(str(out))
     assert written.plans == printed.plans and validate(inst, written) == []
-    assert set(written.meta) >= {"version", "strategy", "options", "instance_sha256"}
+    assert set(written.meta) >= {"version", "clingo_version", "strategy", "option(slack)", "instance_sha256"}
     assert sorted(os.listdir(tmp_path)) == ["res.lp"]
 
 

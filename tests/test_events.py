@@ -328,11 +328,6 @@ def test_events_at_time_zero_report_once(event: str) -> None:
 
 # -- online mode ---------------------------------------------------------------------------------
 
-def has_online() -> bool:
-    return any("--online" in action.option_strings for action in app.parser()._actions)
-
-
-@pytest.mark.skipif(not has_online(), reason="online mode not implemented")
 def test_online_mode(tmp_path) -> None:
     inst = tmp_path / "inst.lp"
     inst.write_text(JOIN3)

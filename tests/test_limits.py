@@ -81,7 +81,7 @@ def test_time_limit_writes_a_clean_result(big: Path, tmp_path: Path) -> None:
     proc = run([big, "--time-limit", "0.3", "--out", out])
     assert proc.returncode == 1, proc.stderr
     res = read(str(out))
-    assert res.status == "unsolved"
+    assert res.status == "interrupted"  # not "unsolved", which is a proof
     assert res.unplaced  # the agents left unplaced are named
     check_valid(big, out)
 

@@ -109,7 +109,7 @@ def test_cli_figure1_trace() -> None:
     assert proc.returncode in (10, 30), proc.stderr
     # --trace prints the event log: the tier's resolution is in it
     assert "the retime tier resolved the event" in proc.stderr and "info:" not in proc.stderr
-    assert "agent 1 (changed): (2,1) (2,1) (2,1) (2,0)" in proc.stdout
+    assert "agent 1 (changed)  0-2:(2,1) 3:(2,0)" in proc.stdout  # the table: waits as one entry
 
 
 # A cross: row y=2 and column x=3 of a 7x7 grid.  Agent 1 walks down the

@@ -642,7 +642,8 @@ def test_unsolved_event_in_an_unsolved_result(tmp_path: Path) -> None:
     ("metric(makespan,4)", "the result has 2"),
     ("metric(rerouted,1)", "not metric(rerouted,1) + metric(delayed,0)"),
     ("meta(version,1)", "the value 1 is not a string"),
-    ("meta(\"version\",\"1\")", "the name \"version\" is not a constant"),
+    ("meta(\"version\",\"1\")", "the key \"version\" is not a constant, option(NAME) or clingo(\"NAME\")"),
+    ("meta(option(1),\"1\")", "the key option(1) is not a constant, option(NAME) or clingo(\"NAME\")"),
 ])
 def test_metric_and_meta_invalid(tmp_path: Path, fact: str, problem: str) -> None:
     name = fact.split("(")[1].split(",")[0]
