@@ -7,15 +7,30 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 EXAMPLE ?= instances/figure2.lp
 
-.PHONY: setup run test test-fast bench bench-quick bench-scale render clean
+.PHONY: setup constraints run test test-fast bench bench-quick bench-scale render clean
 
 setup: $(STAMP)
 
-$(STAMP): pyproject.toml
+# Exact versions of everything installed (and of the build backend) come from
+# constraints.txt; pyproject.toml only states compatible ranges.  The wheel has
+# no `clingo` script (it would replace a conda clingo); the repository's own
+# venv gets .venv/bin/clingo as a link to dmapf-clingo, for `clingo main.lp`.
+$(STAMP): pyproject.toml constraints.txt
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test]'
+	$(BIN)/python -m pip install --quiet -c constraints.txt --upgrade pip setuptools
+	$(BIN)/python -m pip install --quiet -c constraints.txt --build-constraint constraints.txt -e '.[test]'
+	ln -sf dmapf-clingo $(BIN)/clingo
 	touch $(STAMP)
+
+# new pins: the newest releases within pyproject.toml's ranges, installed into a
+# scratch venv without constraints and frozen (the header of the old file kept)
+constraints:
+	rm -rf .venv-pins && $(PYTHON) -m venv .venv-pins
+	.venv-pins/bin/python -m pip install --quiet --upgrade pip setuptools
+	.venv-pins/bin/python -m pip install --quiet '.[test]'
+	{ grep '^#' constraints.txt; .venv-pins/bin/python -m pip freeze --all --exclude dmapf; } > constraints.txt.new
+	mv constraints.txt.new constraints.txt
+	rm -rf .venv-pins
 
 # dmapf exits 10 (solved) or 30 (solved, optimal): both are success here
 SOLVED = code=$$?; [ $$code -eq 10 ] || [ $$code -eq 30 ]
@@ -47,4 +62,4 @@ render: setup
 	$(BIN)/dmapf-render $(EXAMPLE) out/example.lp --png out/example.png --svg out/example.svg --html out/example.html
 
 clean:
-	rm -rf $(VENV) out bench-results *.egg-info
+	rm -rf $(VENV) .venv-pins out bench-results *.egg-info build

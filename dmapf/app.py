@@ -17,8 +17,7 @@ import clingo
 import clingo.application
 from clingo.symbol import String
 
-import control
-from . import __version__, checks
+from . import __version__, checks, control
 from .events import of_batch
 from .grounding import Stopped, Stopper
 from .instance import EXIT_INVALID, InputError, Instance, from_symbols, load, load_text, read_texts

@@ -22,10 +22,11 @@ from clingo.symbol import Symbol
 from .instance import Instance
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-#: the encodings, in the order main.lp includes them
-ENCODINGS = [os.path.join(HERE, "..", "encodings", name)
+#: the encodings (in the order main.lp includes them): package data of a wheel, else the checkout's encodings/
+ENCODING_DIR = next(d for d in (os.path.join(HERE, "encodings"), os.path.join(HERE, "..", "encodings")) if os.path.isdir(d))
+ENCODINGS = [os.path.join(ENCODING_DIR, name)
              for name in ("input.lp", "agent.lp", "conflict.lp", "strategy.lp", "output.lp")]
-RETIME_ENCODING = os.path.join(HERE, "..", "encodings", "retime.lp")
+RETIME_ENCODING = os.path.join(ENCODING_DIR, "retime.lp")
 
 
 class Stopped(Exception):

@@ -3,7 +3,10 @@
 PyPI's clingo wheel ships no ``clingo`` binary and ``python -m clingo``
 ignores a program's ``main`` function.  This launcher runs
 :func:`clingo.application.clingo_main` with Python scripting enabled, so
-``.venv/bin/clingo main.lp instance.lp`` behaves like the conda binary.
+``dmapf-clingo main.lp instance.lp`` behaves like the conda binary.  It is
+not installed as ``clingo`` (that would replace a conda clingo in the same
+environment); ``make setup`` links ``.venv/bin/clingo`` to it for the
+repository's own venv.
 """
 from __future__ import annotations
 
@@ -22,7 +25,7 @@ class _Clingo(Application):
 
 
 def main() -> None:
-    """Entry point of ``.venv/bin/clingo``."""
+    """Entry point of ``dmapf-clingo`` (and of ``.venv/bin/clingo``, a link made by ``make setup``)."""
     clingo.script.enable_python()
     sys.exit(clingo_main(_Clingo(), sys.argv[1:]))
 

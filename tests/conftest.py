@@ -21,11 +21,10 @@ from clingo.symbol import Number, Symbol
 
 ROOT = Path(__file__).resolve().parents[1]
 BIN = ROOT / ".venv" / "bin"
-if str(ROOT) not in sys.path:  # control.py is a top-level module of the project
+if str(ROOT) not in sys.path:  # the checkout's dmapf, also without an install
     sys.path.insert(0, str(ROOT))
 
-import control  # noqa: E402
-from dmapf import app  # noqa: E402
+from dmapf import app, control  # noqa: E402  (control.py as dmapf.control: one module copy)
 from dmapf.options import Options  # noqa: E402
 from dmapf.instance import InputError, Instance, load  # noqa: E402
 from dmapf.result import Result  # noqa: E402
