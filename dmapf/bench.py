@@ -21,7 +21,9 @@ from __future__ import annotations
 
 import argparse
 import csv
+import datetime
 import fnmatch
+import json
 import math
 import os
 import platform
@@ -34,6 +36,8 @@ import time
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from typing import Dict, Iterable, List, Mapping, Optional, Sequence, Tuple
+
+from dmapf import __version__, extras
 
 # -- the sweep ----------------------------------------------------------------
 
@@ -61,6 +65,11 @@ QUICK_ROWS = ("20x20-k1", "20x20-k2")
 QUICK_STRATEGIES = ("conflict", "enumerate", "replan-all")
 DEFAULT_LIMIT = 120.0
 QUICK_LIMIT = 20.0
+#: the CSVs of the full sweep and of --quick: a quick run never writes into the full one
+DEFAULT_OUT = "bench-results/table1.csv"
+QUICK_OUT = "bench-results/quick.csv"
+#: the project root in a checkout (this file is dmapf/bench.py); site-packages in an install
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 #: the child is killed this long after its own --time-limit
 KILL_GRACE = 30.0
 
@@ -68,7 +77,9 @@ COLUMNS = ["row", "n", "existing", "new", "makespan", "strategy", "solved", "tim
            "solve_s", "conflict_set", "subset", "subsets_tried", "solve_calls", "expansions",
            "changed", "soc", "soc_lb", "wander", "rerouted", "delayed", "rss_mb", "exit_code", "valid",
            # beyond the brief's columns
-           "solver_s", "plan_makespan", "moves", "delay_total", "status", "quality", "violations"]
+           "solver_s", "plan_makespan", "moves", "delay_total", "status", "quality", "violations",
+           # provenance (issue 15.4): what was measured, under which limit, when
+           "dmapf_version", "git_commit", "limit_s", "date"]
 
 # -- the published numbers ------------------------------------------------------
 #
@@ -179,6 +190,50 @@ def ensure_instance(row: Row, directory: str, log=None) -> str:
     if log:
         log(f"generated {path} in {time.monotonic() - start:.1f} s")
     return path
+
+
+# -- provenance --------------------------------------------------------------------
+
+def _git(root: str, *args: str) -> Optional[str]:
+    """The stripped output of ``git -C root ARGS``, or None if git fails or is missing."""
+    try:
+        proc = subprocess.run(["git", "-C", root, *args], capture_output=True, text=True, timeout=30)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return proc.stdout.strip() if proc.returncode == 0 else None
+
+
+def installed_commit() -> Optional[str]:
+    """The commit pip recorded for an install from a git URL (PEP 610 ``direct_url.json``), if any."""
+    try:
+        from importlib.metadata import PackageNotFoundError, distribution
+        text = distribution("dmapf").read_text("direct_url.json")
+        commit = json.loads(text or "{}").get("vcs_info", {}).get("commit_id")
+    except (PackageNotFoundError, ValueError, AttributeError):
+        return None
+    return commit[:12] if isinstance(commit, str) and commit else None
+
+
+def git_commit(root: str = ROOT) -> str:
+    """The commit of the dmapf source that runs, or ``unknown``.
+
+    In a git checkout of dmapf (``root`` is the top of the work tree, so an
+    installed copy inside some other repository does not count) its HEAD,
+    ``+dirty`` with uncommitted tracked changes; else the commit of an
+    install from a git URL.
+    """
+    top = _git(root, "rev-parse", "--show-toplevel")
+    if top and os.path.realpath(top) == os.path.realpath(root):
+        head = _git(root, "rev-parse", "--short=12", "HEAD")
+        if head:
+            return head + ("+dirty" if _git(root, "status", "--porcelain", "--untracked-files=no") else "")
+    return installed_commit() or "unknown"
+
+
+def provenance(limit: float) -> Dict[str, str]:
+    """The provenance columns of a CSV row: dmapf version, git commit, time limit, date (UTC)."""
+    date = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")
+    return {"dmapf_version": __version__, "git_commit": git_commit(), "limit_s": f"{limit:g}", "date": date}
 
 
 # -- running one strategy ---------------------------------------------------------
@@ -311,7 +366,7 @@ def run_strategy(row: Row, instance: str, strategy: str, limit: float, workdir: 
     rec.update(row=row.id, n=str(row.n), existing=str(row.existing), new=str(row.new),
                makespan=str(row.makespan), strategy=strategy, quality=quality,
                time_s=f"{outcome.wall_s:.3f}", rss_mb=f"{outcome.rss_kb / 1024:.1f}",
-               exit_code=str(outcome.exit_code), solved="N", valid="-")
+               exit_code=str(outcome.exit_code), solved="N", valid="-", **provenance(limit))
     if not os.path.exists(result_path):
         rec["status"] = "killed" if outcome.killed else "no-result"
         return rec
@@ -642,20 +697,26 @@ def format_report(records: Sequence[Mapping[str, str]], rows: Optional[Sequence[
     return "\n".join(out) + "\n"
 
 
+def record_problems(rec: Mapping[str, str]) -> List[str]:
+    """The solver failures of one record: invalid plan, crash, kill, unexpected exit code."""
+    code = rec.get("exit_code", "")
+    bad = []
+    if rec.get("valid") == "N":
+        bad.append(f"invalid plan ({rec.get('violations') or '?'} violations)")
+    if code not in ("10", "20", "30", "1"):
+        bad.append(f"exit code {code}")
+    if rec.get("status") in ("killed", "no-result", "unreadable"):
+        bad.append(rec["status"])
+    if rec.get("status") == "solved" and code not in ("10", "30", "1"):
+        bad.append("status solved but exit code says otherwise")
+    return bad
+
+
 def problems_report(records: Sequence[Mapping[str, str]], instances: str, workdir: str) -> str:
     """Solver failures seen: invalid plans, crashes, kills, unexpected exit codes."""
     lines = []
     for rec in records:
-        code = rec.get("exit_code", "")
-        bad = []
-        if rec.get("valid") == "N":
-            bad.append(f"invalid plan ({rec.get('violations') or '?'} violations)")
-        if code not in ("10", "20", "30", "1"):
-            bad.append(f"exit code {code}")
-        if rec.get("status") in ("killed", "no-result", "unreadable"):
-            bad.append(rec["status"])
-        if rec.get("status") == "solved" and code not in ("10", "30", "1"):
-            bad.append("status solved but exit code says otherwise")
+        bad = record_problems(rec)
         if bad:
             base = os.path.join(workdir, f"{rec.get('row')}-{rec.get('strategy')}")
             lines.append(f"- {rec.get('row')} / {rec.get('strategy')}: {', '.join(bad)}; instance "
@@ -780,12 +841,7 @@ def runscript_xml(instances: str, strategies: Sequence[str], limit: float, outpu
     Slurm-style distributed job.  ``btool gen`` runs
     ``programs/dmapf-<version>`` (link it to the venv's ``dmapf``).
     """
-    if not version:
-        try:
-            from importlib.metadata import version as _version
-            version = _version("dmapf")
-        except Exception:
-            version = "0.1.0"
+    version = version or __version__
     cpu, memory = _machine()
     root = ET.Element("runscript", output=output)
     root.append(ET.Comment(
@@ -822,12 +878,19 @@ def _log(message: str) -> None:
     print(f"[dmapf-bench {time.strftime('%H:%M:%S')}] {message}", file=sys.stderr, flush=True)
 
 
-def cmd_run(ns: argparse.Namespace) -> int:
-    started = time.monotonic()
+def run_settings(ns: argparse.Namespace) -> Tuple[List[Row], List[str], float, List[str]]:
+    """The rows, strategies, time limit and solver command of ``run``.
+
+    Raises :class:`SystemExit` for an unknown row or strategy and
+    :class:`dmapf.extras.MissingExtra` for ``--plot`` without matplotlib,
+    before anything runs.
+    """
     rows = select_rows(all_rows(), ns.rows if ns.rows else (",".join(QUICK_ROWS) if ns.quick else None))
     strategies = list(ns.strategies.split(",")) if ns.strategies else list(
         QUICK_STRATEGIES if ns.quick else STRATEGIES)
     limit = ns.limit if ns.limit is not None else (QUICK_LIMIT if ns.quick else DEFAULT_LIMIT)
+    if ns.plot:
+        extras.require("dmapf-bench --plot", "bench", "matplotlib")
     cmd = dmapf_command()
     for s in list(strategies):
         if s not in STRATEGIES and s != ANY:
@@ -837,49 +900,105 @@ def cmd_run(ns: argparse.Namespace) -> int:
             strategies.remove(s)
     if ns.quality_compare and ANY not in strategies:
         strategies.append(ANY)
-    existing = read_csv(ns.out)
-    todo, keep = plan_runs(rows, strategies, existing, ns.force)
-    write_csv(ns.out, keep)  # rewrites old headers and drops forced records
-    workdir = os.path.join(os.path.dirname(os.path.abspath(ns.out)), "runs")
-    skipped = len(rows) * len(strategies) - len(todo)
-    _log(f"{len(rows)} rows x {len(strategies)} strategies, limit {limit:g} s; "
-         f"{len(todo)} to run, {skipped} already in {ns.out}")
-    failed_rows = set()
+    return rows, strategies, limit, cmd
+
+
+def check_limit(records: Iterable[Mapping[str, str]], limit: float, out: str) -> None:
+    """Refuse to add runs of one time limit to a CSV that holds another's (a --quick run to the full one)."""
+    other = sorted({r["limit_s"] for r in records if r.get("limit_s") and r["limit_s"] != f"{limit:g}"})
+    if other:
+        raise SystemExit(f"dmapf-bench: {out} holds runs with limit {', '.join(other)} s, not {limit:g} s; "
+                         f"write them to another --out (--quick writes {QUICK_OUT})")
+
+
+def sweep(todo: Sequence[Tuple[Row, str]], limit: float, out: str, instances: str, cmd: Sequence[str]) -> List[str]:
+    """Run the pairs, appending one CSV record each; the rows that could not be generated."""
+    workdir = os.path.join(os.path.dirname(os.path.abspath(out)), "runs")
+    failed_rows: List[str] = []
     for i, (row, s) in enumerate(todo, start=1):
         if row.id in failed_rows:
             continue
         try:
-            inst = ensure_instance(row, ns.instances, _log)
-        except Exception as err:  # generation failed: report and go on
+            inst = ensure_instance(row, instances, _log)
+        except Exception as err:  # generation failed: report, go on, and fail at the end
             _log(f"cannot generate {row.id}: {type(err).__name__}: {err}")
-            failed_rows.add(row.id)
+            failed_rows.append(row.id)
             continue
         _log(f"[{i}/{len(todo)}] {row.id} {s} ...")
         rec = run_strategy(row, inst, s, limit, workdir, cmd)
-        append_csv(ns.out, rec)
+        append_csv(out, rec)
         _log(f"[{i}/{len(todo)}] {row.id} {s}: {rec['status']}, found {rec['solved']}, valid {rec['valid']}, "
              f"{float(rec['time_s']):.2f} s, {rec['rss_mb']} MB, exit {rec['exit_code']}")
-    records = read_csv(ns.out)
-    sys.stdout.write(format_report(records, rows))
-    probs = problems_report([r for r in records if r.get("row") in {x.id for x in rows}], ns.instances, workdir)
+    return failed_rows
+
+
+def provenance_note(records: Iterable[Mapping[str, str]]) -> str:
+    """One line per (version, commit, limit) of the records, with the dates measured; '' for old CSVs."""
+    groups: Dict[Tuple[str, str, str], List[str]] = {}
+    for r in records:
+        if r.get("dmapf_version"):
+            key = (r["dmapf_version"], r.get("git_commit", ""), r.get("limit_s", ""))
+            groups.setdefault(key, []).append(r.get("date", ""))
+    return "".join(f"measured with dmapf {ver} (commit {commit or 'unknown'}), limit {lim or '?'} s, "
+                   f"{min(dates)} .. {max(dates)}\n" for (ver, commit, lim), dates in sorted(groups.items()))
+
+
+def run_failures(records: Sequence[Mapping[str, str]], rows: Sequence[Row], failed_rows: Sequence[str]) -> List[str]:
+    """Why ``run`` must exit non-zero: rows not generated, no record at all, solver problems."""
+    mine = [r for r in records if r.get("row") in {x.id for x in rows}]
+    out = [f"not generated: {', '.join(failed_rows)}"] if failed_rows else []
+    if not mine:
+        out.append("no results")
+    bad = [f"{r['row']}/{r.get('strategy')}" for r in mine if record_problems(r)]
+    if bad:
+        out.append(f"solver problems (see the report): {', '.join(bad)}")
+    return out
+
+
+def cmd_run(ns: argparse.Namespace) -> int:
+    """``dmapf-bench run``: the sweep; exit 1 if a row could not be generated, nothing was
+    measured, or a run shows a solver problem (:func:`record_problems`)."""
+    started = time.monotonic()
+    rows, strategies, limit, cmd = run_settings(ns)
+    out = ns.out or (QUICK_OUT if ns.quick else DEFAULT_OUT)
+    todo, keep = plan_runs(rows, strategies, read_csv(out), ns.force)
+    check_limit(keep, limit, out)
+    write_csv(out, keep)  # rewrites old headers and drops forced records
+    _log(f"{len(rows)} rows x {len(strategies)} strategies, limit {limit:g} s; "
+         f"{len(todo)} to run, {len(rows) * len(strategies) - len(todo)} already in {out}")
+    failed_rows = sweep(todo, limit, out, ns.instances, cmd)
+    records = read_csv(out)
+    mine = [r for r in records if r.get("row") in {x.id for x in rows}]
+    sys.stdout.write(format_report(records, rows) + "\n" + provenance_note(mine))
+    probs = problems_report(mine, ns.instances, os.path.join(os.path.dirname(os.path.abspath(out)), "runs"))
     if probs:
         sys.stdout.write("\n" + probs)
-    if failed_rows:
-        sys.stdout.write("\nNot generated: " + ", ".join(sorted(failed_rows)) + "\n")
-    if ns.plot:
+    if ns.plot and mine:
         plot(records, ns.plot, rows, limit)
         _log(f"plot written to {ns.plot}")
     sys.stdout.write(f"\nTotal bench time: {time.monotonic() - started:.1f} s "
                      f"({len(todo)} runs this time, limit {limit:g} s per run)\n")
-    return 0
+    failures = run_failures(records, rows, failed_rows)
+    for why in failures:
+        _log(f"FAILED: {why}")
+    return 1 if failures else 0
+
+
+def record_limit(records: Iterable[Mapping[str, str]]) -> Optional[float]:
+    """The one time limit the records were measured with, if they agree on one."""
+    limits = {r.get("limit_s") for r in records if r.get("limit_s")}
+    return _f(limits.pop()) if len(limits) == 1 else None
 
 
 def cmd_report(ns: argparse.Namespace) -> int:
+    """``dmapf-bench report``: the report (and plot) of an existing CSV."""
+    if ns.plot:
+        extras.require("dmapf-bench --plot", "bench", "matplotlib")
     records = read_csv(ns.csv)
     rows = select_rows(rows_in(records), ns.rows) if ns.rows else None
-    sys.stdout.write(format_report(records, rows))
+    sys.stdout.write(format_report(records, rows) + "\n" + provenance_note(records))
     if ns.plot:
-        plot(records, ns.plot, rows, ns.limit)
+        plot(records, ns.plot, rows, ns.limit if ns.limit is not None else record_limit(records))
     return 0
 
 
@@ -905,7 +1024,9 @@ def parser() -> argparse.ArgumentParser:
                                  formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     sub = ap.add_subparsers(dest="command", required=True)
     run = sub.add_parser("run", help="run the sweep", formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    run.add_argument("--out", default="bench-results/table1.csv", help="results CSV (resumable)")
+    run.add_argument("--out", default=None,
+                     help=f"results CSV (resumable; one time limit per file); default {DEFAULT_OUT}, "
+                          f"with --quick {QUICK_OUT}")
     run.add_argument("--plot", default=None, help="write a PNG plot here")
     run.add_argument("--rows", default=None, help="comma-separated globs/regexes of row ids, e.g. '20x20-*'")
     run.add_argument("--strategies", default=None,
@@ -922,10 +1043,11 @@ def parser() -> argparse.ArgumentParser:
     run.add_argument("--instances", default="bench-results/instances", help="instance cache")
     run.set_defaults(func=cmd_run)
     rep = sub.add_parser("report", help="print the report of an existing CSV")
-    rep.add_argument("csv", nargs="?", default="bench-results/table1.csv")
+    rep.add_argument("csv", nargs="?", default=DEFAULT_OUT)
     rep.add_argument("--rows", default=None)
     rep.add_argument("--plot", default=None)
-    rep.add_argument("--limit", type=float, default=None, help="draw the time limit in the plot")
+    rep.add_argument("--limit", type=float, default=None,
+                     help="draw this time limit in the plot (default: the CSV's limit_s)")
     rep.set_defaults(func=cmd_report)
     spec = sub.add_parser("spec", help="write a potassco-benchmark-tool run script",
                           formatter_class=argparse.ArgumentDefaultsHelpFormatter)
@@ -940,8 +1062,14 @@ def parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Optional[Sequence[str]] = None) -> None:
+    """The ``dmapf-bench`` command; a missing extra is one line on stderr and exit 1."""
     ns = parser().parse_args(argv)
-    sys.exit(ns.func(ns))
+    try:
+        code = ns.func(ns)
+    except extras.MissingExtra as err:
+        print(err, file=sys.stderr)
+        code = extras.EXIT_MISSING
+    sys.exit(code)
 
 
 if __name__ == "__main__":

@@ -34,7 +34,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import datetime
 import math
 import os
 import re
@@ -46,7 +45,8 @@ import time
 from dataclasses import dataclass
 from typing import Dict, List, Mapping, Optional, Sequence, Tuple
 
-from dmapf.bench import KILL_GRACE, append_csv, dmapf_command, read_csv, run_child, select_rows, \
+from dmapf import extras
+from dmapf.bench import KILL_GRACE, append_csv, dmapf_command, provenance, read_csv, run_child, select_rows, \
     validate_files, write_csv
 
 DEFAULT_LIMIT = 600.0
@@ -54,8 +54,6 @@ DEFAULT_LIMIT = 600.0
 DEFAULT_MEMORY_MB = 8192
 #: exit code when the benchmark data is missing (EX_NOINPUT)
 EXIT_NO_DATA = 66
-#: the project root (this file is dmapf/bench_scale.py)
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 DEFAULT_DATA = os.path.join("..", "shared", "benchmarks")
 
 COLUMNS = ["row", "agents", "joining", "time_s", "peak_rss_mb", "events", "event_median_ms", "event_max_ms",
@@ -224,31 +222,6 @@ def count_joins(instance: str) -> int:
     """The ``join/2`` facts of an imported instance (one per line, as the importer writes them)."""
     with open(instance) as handle:
         return sum(1 for line in handle if line.startswith("join("))
-
-
-# -- provenance --------------------------------------------------------------------
-
-def provenance(limit: float) -> Dict[str, str]:
-    """dmapf version, git commit (``+dirty`` with uncommitted tracked changes), limit and date."""
-    try:
-        from importlib.metadata import version
-        ver = version("dmapf")
-    except Exception:
-        ver = "unknown"
-    commit = "unknown"
-    try:
-        head = subprocess.run(["git", "-C", ROOT, "rev-parse", "--short=12", "HEAD"], capture_output=True,
-                              text=True, timeout=30)
-        if head.returncode == 0:
-            commit = head.stdout.strip()
-            dirty = subprocess.run(["git", "-C", ROOT, "status", "--porcelain", "--untracked-files=no"],
-                                   capture_output=True, text=True, timeout=30)
-            if dirty.stdout.strip():
-                commit += "+dirty"
-    except (OSError, subprocess.SubprocessError):
-        pass
-    date = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")
-    return {"dmapf_version": ver, "git_commit": commit, "limit_s": f"{limit:g}", "date": date}
 
 
 # -- one dmapf run -------------------------------------------------------------------
@@ -634,6 +607,11 @@ def main(argv: Optional[Sequence[str]] = None) -> None:
         for r in all_rows():
             print(f"{r.id}\t{r.kind}\t{r.agents}+{r.new}\t{r.scen}" + ("\t(test row)" if r.hidden else ""))
         sys.exit(0)
+    try:
+        extras.require("dmapf-bench-scale", "bench", "matplotlib", note="for its plot")
+    except extras.MissingExtra as err:
+        print(err, file=sys.stderr)
+        sys.exit(extras.EXIT_MISSING)
     problem = data_problem(ns.data, rows)
     if problem:
         print(f"dmapf-bench-scale: {problem}", file=sys.stderr)

@@ -49,6 +49,7 @@ from xml.sax.saxutils import escape
 import clingo
 from clingo.symbol import Symbol
 
+from dmapf import extras
 from dmapf import result as result_mod
 from dmapf import visualizer
 from dmapf.instance import EXIT_INVALID, InputError, Instance, load
@@ -76,19 +77,16 @@ Point = Tuple[float, float]
 TRANSPARENT = 255
 
 
-class MissingPlotting(Exception):
-    """matplotlib (or pillow) is not installed; only ``--png`` and ``--gif`` need it."""
-
-
 def _pyplot() -> Any:
-    """matplotlib's pyplot with the Agg backend, imported on first use."""
-    try:
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-        import PIL  # noqa: F401  (the GIF writer)
-    except ImportError as err:
-        raise MissingPlotting(f"--png and --gif need matplotlib and pillow ({err}); --html and --svg do not")
+    """matplotlib's pyplot with the Agg backend, imported on first use.
+
+    Raises :class:`dmapf.extras.MissingExtra` without the ``viz`` extra
+    (matplotlib, and pillow for the GIF writer).
+    """
+    extras.require("dmapf-render --png/--gif", "viz", "matplotlib", "PIL", note="--html and --svg need neither")
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
     return plt
 
 
@@ -696,9 +694,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     except OSError as err:
         print(f"dmapf: cannot write {err.filename}: {err.strerror}", file=sys.stderr)
         return 73
-    except MissingPlotting as err:
-        print(f"dmapf: {err}", file=sys.stderr)
-        return 69
+    except extras.MissingExtra as err:
+        print(err, file=sys.stderr)
+        return extras.EXIT_MISSING
     for name in written:
         print(os.path.abspath(name))
     return 0

@@ -214,3 +214,91 @@ def test_run_child_kills_at_the_safety_limit(tmp_path: Path) -> None:
     out = bench.run_child([sys.executable, "-c", "import time; time.sleep(20)"], 0.5,
                           str(tmp_path / "o"), str(tmp_path / "e"))
     assert out.killed and out.exit_code == -9 and out.wall_s < 10
+
+
+# -- provenance and the --quick file (issue 15.4) ---------------------------------------------
+
+def test_provenance_names_version_commit_limit_and_date() -> None:
+    import re
+
+    import dmapf
+
+    prov = bench.provenance(20)
+    assert set(prov) <= set(bench.COLUMNS)
+    assert prov["dmapf_version"] == dmapf.__version__ and prov["limit_s"] == "20"
+    assert re.fullmatch(r"\d{4}-\d\d-\d\dT\d\d:\d\d:\d\dZ", prov["date"])
+    if (ROOT / ".git").exists():  # a checkout (CI's clone too): its HEAD, maybe +dirty
+        assert re.fullmatch(r"[0-9a-f]{12}(\+dirty)?", prov["git_commit"]), prov["git_commit"]
+
+
+def test_git_commit_is_only_the_checkout_of_dmapf(tmp_path: Path) -> None:
+    """A copy of dmapf inside some other repository (a venv in a project) does not report that repository."""
+    import shutil
+    import subprocess
+
+    if shutil.which("git") is None:
+        pytest.skip("no git")
+    repo, inner = tmp_path / "other", tmp_path / "other" / "venv" / "site-packages"
+    inner.mkdir(parents=True)
+    env = ["-c", "user.name=t", "-c", "user.email=t@t"]
+    subprocess.run(["git", "init", "-q", str(repo)], check=True)
+    (repo / "f").write_text("x")
+    subprocess.run(["git", "-C", str(repo), "add", "f"], check=True)
+    subprocess.run(["git", *env, "-C", str(repo), "commit", "-q", "-m", "c"], check=True)
+    head = subprocess.run(["git", "-C", str(repo), "rev-parse", "--short=12", "HEAD"], capture_output=True,
+                          text=True, check=True).stdout.strip()
+    assert bench.git_commit(str(repo)) == head
+    assert bench.git_commit(str(inner)) == (bench.installed_commit() or "unknown")
+    (repo / "f").write_text("y")
+    assert bench.git_commit(str(repo)) == head + "+dirty"
+
+
+def test_csv_readers_understand_the_provenance(tmp_path: Path) -> None:
+    out = tmp_path / "t.csv"
+    recs = [record("20x20-k1", "conflict", dmapf_version="0.1.0", git_commit="abc", limit_s="20",
+                   date="2026-01-02T00:00:00Z"),
+            record("20x20-k2", "conflict", dmapf_version="0.1.0", git_commit="abc", limit_s="20",
+                   date="2026-01-01T00:00:00Z")]
+    bench.write_csv(str(out), recs)
+    again = bench.read_csv(str(out))
+    assert bench.record_limit(again) == 20.0
+    assert bench.provenance_note(again) == ("measured with dmapf 0.1.0 (commit abc), limit 20 s, "
+                                            "2026-01-01T00:00:00Z .. 2026-01-02T00:00:00Z\n")
+    assert bench.record_limit(again + [record("20x20-k3", "conflict", limit_s="120")]) is None
+    assert bench.provenance_note(fake_records()) == ""  # a CSV from before the columns
+
+
+def test_quick_run_refuses_the_full_runs_csv(tmp_path: Path) -> None:
+    """--quick (limit 20 s) never adds its rows to a CSV of the full sweep (limit 120 s)."""
+    full = tmp_path / "table1.csv"
+    bench.write_csv(str(full), [record("40x40-k1", "conflict", limit_s="120")])
+    before = full.read_text()
+    with pytest.raises(SystemExit) as done:
+        bench.main(["run", "--quick", "--out", str(full), "--strategies", "conflict"])
+    assert "holds runs with limit 120 s, not 20 s" in str(done.value.code)
+    assert full.read_text() == before
+    ns = bench.parser().parse_args(["run", "--quick"])
+    assert ns.out is None and bench.QUICK_OUT != bench.DEFAULT_OUT  # the default of --quick is its own file
+
+
+def test_run_fails_without_results_or_with_solver_problems() -> None:
+    rws = rows("20x20-k1", "20x20-k2")
+    assert bench.run_failures([], rws, []) == ["no results"]
+    ok = [record("20x20-k1", "conflict"), record("20x20-k2", "conflict", exit_code="1", solved="N")]
+    assert bench.run_failures(ok, rws, []) == []
+    assert bench.run_failures(ok, rws, ["20x20-k2"]) == ["not generated: 20x20-k2"]
+    killed = ok + [record("20x20-k1", "enumerate", exit_code="-9", status="killed", valid="-")]
+    assert bench.run_failures(killed, rws, []) == ["solver problems (see the report): 20x20-k1/enumerate"]
+
+
+def test_plot_without_matplotlib_is_one_line_and_exit_1(tmp_path: Path) -> None:
+    """A missing [bench] extra stops the run before anything is measured or written."""
+    import subprocess
+
+    code = ("import sys; sys.modules['matplotlib'] = None\nfrom dmapf import bench\n"
+            f"bench.main(['run', '--quick', '--out', {str(tmp_path / 'q.csv')!r}, '--plot', "
+            f"{str(tmp_path / 'q.png')!r}])\n")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 1
+    assert proc.stderr.splitlines() == ["dmapf-bench --plot needs matplotlib: pip install 'dmapf[bench]'"]
+    assert not (tmp_path / "q.csv").exists()

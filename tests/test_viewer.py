@@ -184,7 +184,9 @@ def test_html_without_matplotlib(stream: Stream, tmp_path: Path) -> None:
     assert proc.returncode == 0, proc.stderr
     assert (tmp_path / "v.html").read_text().startswith("<!DOCTYPE html>")
     proc = run("--png", "v.png")
-    assert proc.returncode == 69 and "--png and --gif need matplotlib" in proc.stderr, proc.stderr
+    assert proc.returncode == 1, proc.stderr
+    assert proc.stderr.splitlines() == [
+        "dmapf-render --png/--gif needs matplotlib: pip install 'dmapf[viz]' (--html and --svg need neither)"]
 
 
 # -- in a real browser --------------------------------------------------------------------
