@@ -121,6 +121,8 @@ def of_batch(symbols: Sequence[Symbol], inst: Instance, last: int) -> Tuple[Inst
             raise InputError(f"{sym}: the time {when} is not an integer")
         if when.number < last:
             raise InputError(f"{sym}: time {when.number} is before the last event time {last}")
+        if sym.name in ("block", "retarget") and sym.arguments[-2] not in inst.adj:
+            raise InputError(f"{sym}: {sym.arguments[-2]} is not a vertex")
         agent = sym.arguments[0] if sym.name != "block" else None
         if agent is not None and agent not in inst.start and agent not in fresh.start:
             raise InputError(f"{sym}: unknown agent {agent}")
