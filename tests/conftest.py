@@ -205,6 +205,13 @@ def subsets(items: Sequence, below: int) -> Iterable[Tuple]:
         yield from itertools.combinations(items, k)
 
 
+@pytest.fixture(autouse=True, scope="session")
+def one_control_module() -> Iterable[None]:
+    """control.py is loaded once, as ``dmapf.control``: never also as a top-level ``control``."""
+    yield
+    assert "control" not in sys.modules, "control.py was imported as a top-level module too"
+
+
 @pytest.fixture
 def root() -> Path:
     """The project directory."""
