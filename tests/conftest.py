@@ -21,11 +21,10 @@ from clingo.symbol import Number, Symbol
 
 ROOT = Path(__file__).resolve().parents[1]
 BIN = ROOT / ".venv" / "bin"
-if str(ROOT) not in sys.path:  # control.py is a top-level module of the project
+if str(ROOT) not in sys.path:  # the checkout's dmapf, also without an install
     sys.path.insert(0, str(ROOT))
 
-import control  # noqa: E402
-from dmapf import app  # noqa: E402
+from dmapf import app, control  # noqa: E402  (control.py as dmapf.control: one module copy)
 from dmapf.options import Options  # noqa: E402
 from dmapf.instance import InputError, Instance, load  # noqa: E402
 from dmapf.result import Result  # noqa: E402
@@ -204,6 +203,13 @@ def subsets(items: Sequence, below: int) -> Iterable[Tuple]:
     """All subsets of ``items`` with fewer than ``below`` elements."""
     for k in range(0, min(below, len(items) + 1)):
         yield from itertools.combinations(items, k)
+
+
+@pytest.fixture(autouse=True, scope="session")
+def one_control_module() -> Iterable[None]:
+    """control.py is loaded once, as ``dmapf.control``: never also as a top-level ``control``."""
+    yield
+    assert "control" not in sys.modules, "control.py was imported as a top-level module too"
 
 
 @pytest.fixture
