@@ -722,6 +722,7 @@ class Method(Strategies):
             self.state.add_agent(a)
         inst.agents.sort()
         for t in sorted(events):
+            inst.leaves.update((a, t) for a in events[t].leaves)  # the cost ends there (report._costs)
             self.process(events[t])
         return sorted(events)
 

@@ -28,7 +28,7 @@ import dataclasses
 import os
 import time
 from dataclasses import dataclass, field
-from typing import Dict, List, Mapping, Optional, Sequence, Tuple, Union
+from typing import Dict, List, Mapping, Sequence, Tuple, Union
 
 import clingo
 from clingo.symbol import Symbol, SymbolType
@@ -37,7 +37,7 @@ from dmapf import app, control
 from dmapf.events import of_batch
 from dmapf.grounding import Stopper
 from dmapf.instance import InputError, Instance, load_text, read_texts
-from dmapf.options import EXIT_INTERRUPTED, EXIT_SOLVED, EXIT_UNSAT, Options
+from dmapf.options import CHOICES, EXIT_INTERRUPTED, EXIT_SOLVED, EXIT_UNSAT, Options
 from dmapf.report import EventLog
 from dmapf.result import Result as Facts
 from dmapf.result import write as write_result
@@ -116,7 +116,7 @@ def options(**given: object) -> Options:
     if unknown:
         raise TypeError(f"unknown dmapf option(s) {', '.join(unknown)} (known: "
                         f"{', '.join(n for n in fields if n != 'online')}; online use is dmapf.Stream)")
-    choices = {a.dest: a.choices for a in app.parser()._actions if a.choices}
+    choices = CHOICES
     values = dict(given)
     for name, value in given.items():
         if name in ("slack", "corridor") and value == "full":

@@ -21,7 +21,7 @@ from . import __version__, checks, control
 from .events import of_batch
 from .grounding import Stopped, Stopper, clingo_options
 from .instance import EXIT_INVALID, InputError, Instance, from_symbols, load, load_text, read_texts
-from .options import EXIT_INTERRUPTED, EXIT_SOLVED, EXIT_UNSAT, INITIAL, STRATEGIES, Options
+from .options import CHOICES, EXIT_INTERRUPTED, EXIT_SOLVED, EXIT_UNSAT, STRATEGIES, Options
 from .printer import Printer
 from .report import EventLog, summary
 from .result import Result, write as write_result
@@ -166,7 +166,9 @@ def _bound(value: str, name: str) -> Optional[int]:
     return None if value == "full" else _count(value, name, 0)
 
 
-def _choice(value: str, name: str, choices: Sequence[str]) -> str:
+def _choice(value: str, name: str) -> str:
+    """A value of one of :data:`CHOICES`."""
+    choices = CHOICES[name.replace("-", "_")]
     if value not in choices:
         raise InputError(f"--{name} must be one of {', '.join(choices)}, not {value!r}")
     return value
@@ -190,15 +192,15 @@ def options_from(values: Dict[str, str], flags: Dict[str, bool], limit: Optional
     d = Options()
     get = values.get
     return Options(
-        strategy=_choice(get("strategy", d.strategy), "strategy", STRATEGIES),
+        strategy=_choice(get("strategy", d.strategy), "strategy"),
         out=get("out"), trace=flags.get("trace", False), repair=flags.get("repair", False),
         online=flags.get("online", False),
-        on_goal=_choice(get("on-goal", d.on_goal), "on-goal", ("stay", "vanish")),
-        horizon=_choice(get("horizon", d.horizon), "horizon", ("absolute", "relative")),
-        quality=_choice(get("quality", d.quality), "quality", ("soc", "any")),
+        on_goal=_choice(get("on-goal", d.on_goal), "on-goal"),
+        horizon=_choice(get("horizon", d.horizon), "horizon"),
+        quality=_choice(get("quality", d.quality), "quality"),
         slack=_bound(get("slack", str(d.slack)), "slack"),
         corridor=_bound(get("corridor", str(d.corridor)), "corridor"),
-        initial=_choice(get("initial", d.initial), "initial", INITIAL),
+        initial=_choice(get("initial", d.initial), "initial"),
         batch=_count(get("batch", str(d.batch)), "batch", 1),
         soc_budget=_count(get("soc-budget", str(d.soc_budget)), "soc-budget", 1),
         expand_budget=_count(get("expand-budget", str(d.expand_budget)), "expand-budget", 1),
@@ -274,8 +276,11 @@ class DmapfApp(clingo.application.Application):
     program_name = "dmapf"
     version = __version__
 
-    def __init__(self, printer: Printer, limit: Optional[float] = None) -> None:
+    def __init__(self, printer: Printer, limit: Optional[float] = None,
+                 stopper: Optional[Stopper] = None) -> None:
         self.printer, self.limit = printer, limit
+        #: set by the signals from the very start (see :func:`cli`)
+        self.stopper = stopper or Stopper()
         self.values: Dict[str, str] = {}
         self.flags = {name: clingo.application.Flag(False) for name, _ in FLAGS}
         self.code = EXIT_INVALID
@@ -303,6 +308,7 @@ class DmapfApp(clingo.application.Application):
     def main(self, ctl: clingo.Control, files: Sequence[str]) -> None:
         """Check the options and the input, run the method, print and write the result."""
         self.started = True
+        install_signals(self.stopper)  # again: clingo_main installed its own handlers
         try:
             refuse(ctl)
             opts = options_from(self.values, {k: f.flag for k, f in self.flags.items()}, self.limit)
@@ -312,8 +318,8 @@ class DmapfApp(clingo.application.Application):
         except InputError as err:
             stderr(f"dmapf: invalid input: {err}")
             return
-        stopper = Stopper(opts.time_limit)
-        install_signals(stopper)
+        stopper = self.stopper
+        stopper.limit(opts.time_limit)
         if opts.online:
             self.code = online_session(inst, opts, stopper, ctl, sys.stdin, sys.stdout)
             return
@@ -326,11 +332,13 @@ class DmapfApp(clingo.application.Application):
 
 def cli(argv: Optional[Sequence[str]] = None) -> None:
     """The ``dmapf`` command: ``dmapf INSTANCE.lp... [options] [clingo options]``."""
+    stopper = Stopper()
+    install_signals(stopper)  # a signal while reading or grounding is honoured too
     args = list(sys.argv[1:] if argv is None else argv)
     try:
         args, limit = take(args, "time-limit")
         args, printer = printer_from(args)
-        app = DmapfApp(printer, time_limit(limit))
+        app = DmapfApp(printer, time_limit(limit), stopper)
     except InputError as err:
         stderr(f"dmapf: invalid input: {err}")
         sys.exit(EXIT_INVALID)

@@ -41,6 +41,10 @@ class Stopper:
         self.deadline = None if time_limit is None else self.started + time_limit
         self.flag = False
 
+    def limit(self, time_limit: Optional[float]) -> None:
+        """Set the time limit, counted from the start."""
+        self.deadline = None if time_limit is None else self.started + time_limit
+
     def requested(self) -> bool:
         """Whether the run should stop now."""
         return self.flag or (self.deadline is not None and time.monotonic() > self.deadline)
@@ -238,12 +242,18 @@ class Grounder:
 
         started = time.monotonic()
         self.solve_calls += 1
-        with self.ctl.solve(assumptions=list(assumptions), on_model=on_model, async_=True) as handle:
-            while not handle.wait(0.05):
-                if self.stopper.requested():
-                    handle.cancel()
-                    break
-            res = handle.get()
+        try:
+            with self.ctl.solve(assumptions=list(assumptions), on_model=on_model, async_=True) as handle:
+                while not handle.wait(0.05):
+                    if self.stopper.requested():
+                        handle.cancel()
+                        break
+                res = handle.get()
+        except RuntimeError as err:  # clingo's own signal handler interrupted the call
+            if "stopped by signal" not in str(err):
+                raise
+            self.stopper.flag = True
+            raise Stopped() from None
         self.solve_ms += int((time.monotonic() - started) * 1000)
         if res.interrupted and self.stopper.requested():
             raise Stopped()

@@ -14,6 +14,10 @@ STRATEGIES = ("conflict", "enumerate", "replan-all", "min-change", "retime")
 #: how the initial team of a plain instance is planned
 INITIAL = ("batches", "joint")
 
+#: the options with a fixed set of values (the command line's and the library's)
+CHOICES = {"strategy": STRATEGIES, "on_goal": ("stay", "vanish"), "horizon": ("absolute", "relative"),
+           "quality": ("soc", "any"), "initial": INITIAL}
+
 #: exit codes (clingo's 10/20/30, plus 1 for a stop and 65 for invalid input)
 EXIT_SOLVED, EXIT_UNSAT, EXIT_OPTIMAL, EXIT_INTERRUPTED = 10, 20, 30, 1
 

@@ -149,9 +149,6 @@ def test_stream_error_changes_nothing() -> None:
     assert update.times == [2] and 5 in update.plans
 
 
-@pytest.mark.xfail(strict=True, reason="control.Method.batch does not record an online leave in inst.leaves, "
-                                       "so the stream's soc still counts the agent that left (the validator, "
-                                       "reading the instance with the leave, does not); also under dmapf --online")
 def test_stream_leave_of_an_existing_plan() -> None:
     """Stream on a Grid whose paths are given as dicts; a leave event ends the agent's plan there."""
     grid = dmapf.Grid(3, 3, agents={1: ((0, 0), (2, 2)), 2: ((2, 0), (0, 2))}, makespan=8,

@@ -1,0 +1,89 @@
+"""Stopping at any phase (issue 15): a signal or the time limit at a random
+moment of a long run of each strategy ends it with exit 1 and a valid
+``status(interrupted)`` result.
+
+The bound on the time to stop is behaviour, not speed: the uninterrupted
+runs take far longer than the bound (every strategy runs over 12 s on
+``instances/crowded16.lp``).  The moments are drawn from a seeded generator,
+so a failure can be replayed.
+"""
+from __future__ import annotations
+
+import random
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+
+from dmapf.instance import load
+from dmapf.options import STRATEGIES
+from dmapf.result import read
+from dmapf.validate import validate
+
+ROOT = Path(__file__).resolve().parents[1]
+DMAPF = str(ROOT / ".venv" / "bin" / "dmapf")
+CROWDED = ROOT / "instances" / "crowded16.lp"
+#: seconds from the signal to the exit: generous (the README promises 2 s)
+BOUND = 20.0
+
+
+def check_interrupted(out: Path) -> None:
+    """The result of a stopped run: status interrupted, and valid."""
+    res = read(str(out))
+    assert res.status == "interrupted"
+    assert validate(load([str(CROWDED)]), res) == []
+
+
+@pytest.mark.parametrize("strategy", STRATEGIES)
+def test_a_signal_at_a_random_moment_stops_cleanly(strategy: str, tmp_path: Path) -> None:
+    rng = random.Random(f"stop-{strategy}")
+    for attempt in range(2):
+        out = tmp_path / f"r{attempt}.lp"
+        moment, sig = rng.uniform(0.0, 2.5), rng.choice([signal.SIGINT, signal.SIGTERM])
+        proc = subprocess.Popen([DMAPF, str(CROWDED), "--strategy", strategy, "--out", str(out), "--trace"],
+                                cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        first = proc.stderr.readline()  # the method has started (Python's own start-up is not dmapf's)
+        assert first.startswith("[trace"), first
+        time.sleep(moment)
+        sent = time.monotonic()
+        proc.send_signal(sig)
+        try:
+            _, err = proc.communicate(timeout=BOUND)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.communicate()
+            pytest.fail(f"{strategy}: {sig.name} at {moment:.2f} s not honoured within {BOUND} s")
+        waited = time.monotonic() - sent
+        assert proc.returncode == 1, (strategy, moment, sig.name, waited, err[-2000:])
+        assert "Traceback" not in err
+        check_interrupted(out)
+
+
+@pytest.mark.parametrize("strategy", ["conflict", "min-change"])
+def test_the_time_limit_stops_cleanly(strategy: str, tmp_path: Path) -> None:
+    out = tmp_path / "r.lp"
+    proc = subprocess.run([DMAPF, str(CROWDED), "--strategy", strategy, "--time-limit=1.5", "--out", str(out),
+                           "--outf=2"], cwd=ROOT, capture_output=True, text=True, timeout=1.5 + BOUND)
+    assert proc.returncode == 1, proc.stderr[-2000:]
+    check_interrupted(out)
+    import json
+    doc = json.loads(proc.stdout)
+    assert doc["Result"] == "UNKNOWN" and doc["Interrupted"] is True
+    assert "status(interrupted)" in doc["Call"][-1]["Witnesses"][-1]["Value"]
+
+
+def test_a_second_signal_ends_at_once_and_leaves_no_partial_file(tmp_path: Path) -> None:
+    out = tmp_path / "r.lp"
+    out.write_text("% an earlier result\n")
+    proc = subprocess.Popen([DMAPF, str(CROWDED), "--strategy", "min-change", "--out", str(out)],
+                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(1.0)
+    proc.send_signal(signal.SIGINT)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=BOUND)
+    assert proc.returncode == 1
+    text = out.read_text()  # either the earlier file or a whole new result, never a part
+    assert text == "% an earlier result\n" or read(str(out)).status == "interrupted"
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".dmapf-")]
