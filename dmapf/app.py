@@ -11,23 +11,19 @@ import argparse
 import os
 import signal
 import sys
-from typing import Callable, Iterable, List, Optional, Sequence, Tuple
+from typing import Callable, Optional, Sequence, Tuple
 
 import clingo
 import clingo.application
-from clingo.symbol import String
 
 import control
 from . import __version__, checks
-from .events import of_batch
-from .grounding import Stopped, Stopper
-from .instance import EXIT_INVALID, InputError, Instance, from_symbols, load, load_text, read_texts
-from .options import EXIT_SOLVED, EXIT_UNSAT, INITIAL, STRATEGIES, Options
+from .grounding import Stopper
+from .instance import EXIT_INVALID, InputError, Instance, from_symbols, load, load_text
+from .online import ONLINE_MARKER, online, online_session  # noqa: F401 (moved; app is their front end)
+from .options import INITIAL, STRATEGIES, Options
 from .report import EventLog, summary
 from .result import Result, write as write_result
-
-ONLINE_MARKER = "---"
-
 
 def stderr(text: str) -> None:
     """Progress and the trace go to stderr."""
@@ -215,57 +211,6 @@ def cli(argv: Optional[Sequence[str]] = None) -> None:
     if ns.help:
         sys.exit(0)
     sys.exit(app.code if app.code else clingo_code)
-
-
-# -- online mode --------------------------------------------------------------------
-
-def online_session(inst: Instance, opts: Options, stopper: Stopper, ctl: Optional[clingo.Control],
-                   stdin: Iterable[str], stdout: object) -> int:
-    """``--online``: plan the instance, print its plans, then answer batches; the exit code."""
-    log = EventLog(stderr if opts.trace else None)
-    method = control.Method(inst, opts, stopper, log, ctl=ctl)
-    method.run()
-    first = method.result()
-    print("\n".join(f"{sym}." for sym in first.symbols()
-                    if sym.name in ("plan", "event_result", "unplaced", "unreachable")))
-    print(ONLINE_MARKER, flush=True)
-    online(method, stdin, stdout)
-    res = method.result()
-    add_meta(res, inst, opts)
-    if opts.out:
-        write_result(opts.out, res)
-    return EXIT_SOLVED if res.status == "solved" else EXIT_UNSAT
-
-
-def online(method: "control.Method", stdin: Iterable[str], stdout: object) -> None:
-    """The ``--online`` protocol: fact batches on stdin, answers on stdout.
-
-    Each batch is event facts ended by a line ``---``; the answer is the
-    plans of the agents the batch changed or added, the batch's
-    ``event_result/4`` facts (or ``error("...")``), then ``---``.
-    """
-    lines: List[str] = []
-    for line in stdin:
-        if line.strip() != ONLINE_MARKER:
-            lines.append(line)
-            continue
-        text, lines = "".join(lines), []
-        before = {a: dict(c) for a, c in method.state.plan.items()}
-        out: List[str] = []
-        try:
-            symbols, _origin = read_texts([("batch", text)])
-            fresh, events = of_batch(symbols, method.inst, method.last_event())
-            times = method.batch(fresh, events)
-            for a in sorted(method.state.plan):
-                if method.state.plan[a] != before.get(a):
-                    cells = method.state.plan[a]
-                    out.extend(f"plan({a},{t},{cells[t]})." for t in sorted(cells))
-            out.extend(f"event_result({t},{st},{ch},{ms})." for t, st, ch, ms in method.record.events if t in times)
-        except (InputError, RuntimeError) as err:
-            out.append(f"error({String(str(err))}).")
-        except Stopped:
-            out.append('error("stopped").')
-        print("\n".join(out + [ONLINE_MARKER]), file=stdout, flush=True)
 
 
 # -- clingo main.lp ------------------------------------------------------------------
