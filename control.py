@@ -51,6 +51,8 @@ Assumptions = List[Tuple[Symbol, bool]]
 #: or when more than REBUILD_DEAD exist beyond four per agent still moving
 REBUILD_PARTS = 300
 REBUILD_DEAD = 12
+#: how often an event retries with its joiners entering later (``--on-occupied wait``)
+ENTRY_RETRIES = 4
 
 
 def release_memory() -> None:
@@ -114,8 +116,8 @@ class Base:
         """Make ``cells`` the agent's plan from ``t`` (journalled for undo)."""
         self.journal.setdefault(agent, self.state.plan.get(agent))
         self.parts.commit(agent, t, cells, fixed)
-        if replanned:
-            self.state.planned_at[agent] = t
+        if replanned:  # (a joiner waiting at the entrance is planned from its entry)
+            self.state.planned_at[agent] = max(t, self.state.entry.get(agent, t))
 
     def solve(self, assumptions: Assumptions, optimize: bool = False, budget: Optional[int] = None) -> Outcome:
         """One solve call of the Control."""
@@ -528,35 +530,102 @@ class Method(Strategies):
     """One run of the method: the event loop over the strategies."""
 
     def event(self, t: int, new: List[Agent], forced: List[Agent]) -> Tuple[str, int]:
-        """Resolve the conflicts of one event time with the chosen strategy; (status, changed)."""
+        """Resolve the conflicts of one event time with the chosen strategy; (status, changed).
+
+        Under ``--on-occupied wait``, when no plan exists the joiners try to
+        enter later (each at the next time its start is free), at most
+        :data:`ENTRY_RETRIES` times.
+        """
+        retries = 0
+        while True:
+            try:
+                return self.attempt(t, new, forced)
+            except Unsolvable:
+                if new and self.opts.on_occupied == "wait" and retries < ENTRY_RETRIES:
+                    retries += 1
+                    self.restore(t, new)
+                    new = self.postpone(t, new)  # the joiners that cannot enter are unplaced
+                    if new:
+                        continue
+                self.undo(t, new, forced)
+                self.record.status = "unsolved"
+                self.log.add("unsolvable", t, f"t={t}: no plan even with everyone replanned; "
+                                              f"{len(new)} new agents unplaced")
+                return "unsolved", 0
+            except Stopped:
+                # a time limit or a signal mid-event: tentative plans may collide,
+                # so the event is undone and its agents are named
+                self.undo(t, new, forced, final=True)
+                raise
+
+    def attempt(self, t: int, new: List[Agent], forced: List[Agent]) -> Tuple[str, int]:
+        """One try at an event time (raises :class:`Unsolvable`); (status, changed)."""
         self.bound = self.first_bound()
         self.journal = {}
         initial = new + [a for a in forced if a not in new]
         if not initial:
             return "solved", 0
-        try:
-            strategy = self.opts.strategy
-            if strategy == "retime" and self.retime(t, new, forced):
-                pass
-            elif strategy == "replan-all":
-                self.replan_all(t, initial)
-            elif strategy == "min-change":
-                self.min_change(t, initial)
-            else:
-                self.resolve(t, initial)
-        except Unsolvable:
-            self.undo(t, new, forced)
-            self.record.status = "unsolved"
-            self.log.add("unsolvable", t, f"t={t}: no plan even with everyone replanned; "
-                                          f"{len(new)} new agents unplaced")
-            return "unsolved", 0
-        except Stopped:
-            # a time limit or a signal mid-event: tentative plans may collide,
-            # so the event is undone and its agents are named
-            self.undo(t, new, forced, final=True)
-            raise
+        strategy = self.opts.strategy
+        if strategy == "retime" and self.retime(t, new, forced):
+            pass
+        elif strategy == "replan-all":
+            self.replan_all(t, initial)
+        elif strategy == "min-change":
+            self.min_change(t, initial)
+        else:
+            self.resolve(t, initial)
         before = {a: c for a, c in self.journal.items() if a not in new and c is not None}
         return "solved", self.record.note_changes(t, before, self.state.plan, self.state.goal)
+
+    def postpone(self, t: int, new: List[Agent]) -> List[Agent]:
+        """Move each joiner's entry to the next time its start is free; those that can
+        still enter (the others are ``unplaced``)."""
+        later: List[Agent] = []
+        taken: Set[Tuple[Symbol, int]] = set()
+        for a in new:
+            entry = self.entry_after(a, self.state.entry.get(a, t), taken)
+            if entry is None:
+                self.state.entry.pop(a, None)
+                self.fail(a, t, f"t={t}: agent {a} cannot enter before its horizon ends")
+                continue
+            self.state.entry[a] = entry
+            taken.add((self.inst.start[a], entry))
+            later.append(a)
+        if later:
+            self.log.add("wait", t, f"t={t}: no plan; joiners {names(later)} enter later: "
+                                    + ", ".join(f"{a} at t={self.state.entry[a]}" for a in later))
+        return later
+
+    def entry_after(self, agent: Agent, after: int, taken: Set[Tuple[Symbol, int]]) -> Optional[int]:
+        """The first time after ``after`` at which the agent's start is free and its goal
+        still reachable in time, or ``None``."""
+        state, start = self.state, self.inst.start[agent]
+        entry = state.first_free(start, after + 1, state.end[agent], taken)
+        if entry is None or not state.reachable(agent, entry):
+            return None
+        return entry
+
+    def admit(self, t: int, joins: Iterable[Agent]) -> List[Agent]:
+        """The joiners of an event that can enter: at ``t``, or (``--on-occupied wait``)
+        at the first time their start is free; the others are ``unplaced``."""
+        state, new = self.state, []
+        taken: Set[Tuple[Symbol, int]] = set()
+        for a in sorted(joins):
+            start = self.inst.start[a]
+            entry: Optional[int] = t
+            if state.occupant(start, t) is not None or (start, t) in taken:
+                entry = self.entry_after(a, t, taken) if self.opts.on_occupied == "wait" else None
+            if entry is None:
+                why = "" if self.opts.on_occupied == "refuse" else " until its horizon ends"
+                self.fail(a, t, f"t={t}: agent {a} cannot join: its start {start} is occupied{why}")
+                continue
+            if entry > t:
+                state.entry[a] = entry
+                self.log.add("wait", t, f"t={t}: agent {a} waits at the entrance: its start {start} "
+                                        f"is occupied; it enters at t={entry}")
+            taken.add((start, entry))
+            new.append(a)
+        return new
 
     def undo(self, t: int, new: List[Agent], forced: List[Agent], final: bool = False) -> None:
         """Undo an event that found no plan: the plans before it are kept.
@@ -566,6 +635,20 @@ class Method(Strategies):
         at ``t`` and are ``unreachable`` (or ``unplaced`` at t=0).  With
         ``final`` (the run stops) nothing is grounded any more.
         """
+        self.restore(t, new, final)
+        self.record.unplaced.extend(new)
+        for a in forced:
+            if not final:
+                self.parts.drop_version(a)
+            if t == 0 and a in self.inst.paths:
+                self.state.plan.pop(a, None)
+                self.record.unplaced.append(a)
+            elif a in self.state.plan:
+                self.state.truncate(a, t)
+                self.record.unreachable.append(a)
+
+    def restore(self, t: int, new: List[Agent], final: bool = False) -> None:
+        """The plans as they were before this event's attempt; the new agents have none."""
         for a, old in self.journal.items():
             if a in new or old is None or self.state.plan.get(a) == old:
                 continue
@@ -577,16 +660,7 @@ class Method(Strategies):
             self.state.plan.pop(a, None)
             if not final:
                 self.parts.drop_version(a)
-            self.record.unplaced.append(a)
-        for a in forced:
-            if not final:
-                self.parts.drop_version(a)
-            if t == 0 and a in self.inst.paths:
-                self.state.plan.pop(a, None)
-                self.record.unplaced.append(a)
-            elif a in self.state.plan:
-                self.state.truncate(a, t)
-                self.record.unreachable.append(a)
+        self.journal = {}
 
     def apply(self, ev: Event) -> Tuple[List[Agent], List[Agent]]:
         """Apply an event's changes at its time; the new agents and the forced ones."""
@@ -597,6 +671,9 @@ class Method(Strategies):
             if a in state.plan:
                 state.truncate(a, t)
                 self.parts.drop_version(a)
+                if not state.plan[a]:  # it waited at the entrance and left before it entered
+                    del state.plan[a]
+                    self.fail(a, t, f"t={t}: agent {a} leaves before it entered")
         state.blocked.extend((v, t) for v in ev.blocks)
         if ev.blocks:
             cells = set(ev.blocks)
@@ -607,14 +684,7 @@ class Method(Strategies):
             elif a in state.plan and a not in self.record.unreachable and max(state.plan[a]) >= t:
                 state.goal[a] = v
                 forced.append(a)
-        new: List[Agent] = []
-        occupied = {state.plan[a][t] for a in state.present(t)}
-        for a in sorted(ev.joins):
-            if self.inst.start[a] in occupied:
-                self.fail(a, t, f"t={t}: agent {a} cannot join: its start {self.inst.start[a]} is occupied")
-                continue
-            new.append(a)
-            occupied.add(self.inst.start[a])
+        new = self.admit(t, ev.joins)
         for a in [a for a in forced if not state.reachable(a, t)]:
             forced.remove(a)
             state.truncate(a, t)
@@ -638,6 +708,7 @@ class Method(Strategies):
         if self.worth_rebuilding(t):
             self.rebuild(t)
         failures = len(self.record.unplaced) + len(self.record.unreachable)
+        self.parts.now = t
         new, forced = self.apply(ev)
         self.log.add("event", t, f"event t={t}: {ev.describe()}", conflict=tuple(new))
         status, changed = self.event(t, new, forced)

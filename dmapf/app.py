@@ -21,7 +21,7 @@ from . import __version__, checks
 from .grounding import Stopper
 from .instance import EXIT_INVALID, InputError, Instance, from_symbols, load, load_text
 from .online import ONLINE_MARKER, online, online_session  # noqa: F401 (moved; app is their front end)
-from .options import INITIAL, STRATEGIES, Options
+from .options import FORMATS, INITIAL, ON_OCCUPIED, STRATEGIES, Options
 from .report import EventLog, summary
 from .result import Result, write as write_result
 
@@ -125,6 +125,11 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument("--online", action="store_true",
                     help="after planning the instance, read event batches on stdin, each ended by a "
                          "line '---', and answer each on stdout (README 'Online mode')")
+    ap.add_argument("--on-occupied", choices=ON_OCCUPIED, default="wait",
+                    help="a joiner whose start is occupied waits at the entrance until it is free, "
+                         "or is refused (unplaced)")
+    ap.add_argument("--format", choices=FORMATS, default="facts",
+                    help="the --online protocol: fact batches ended by '---', or one JSON object per line")
     ap.add_argument("--help", "-h", action="store_true", help="show this help and clingo's")
     return ap
 
@@ -145,7 +150,8 @@ def options_from(ns: argparse.Namespace) -> Options:
                    horizon=ns.horizon, quality=ns.quality, slack=_bound(ns.slack, "slack"),
                    corridor=_bound(ns.corridor, "corridor"), initial=ns.initial, batch=ns.batch,
                    soc_budget=ns.soc_budget, expand_budget=ns.expand_budget, repair=ns.repair,
-                   time_limit=ns.time_limit, online=ns.online)
+                   time_limit=ns.time_limit, online=ns.online, on_occupied=ns.on_occupied,
+                   format=ns.format)
 
 
 def install_signals(stopper: Stopper) -> None:

@@ -13,6 +13,10 @@ from typing import Optional
 STRATEGIES = ("conflict", "enumerate", "replan-all", "min-change", "retime")
 #: how the initial team of a plain instance is planned
 INITIAL = ("batches", "joint")
+#: what a joiner does when its start is occupied at its join time
+ON_OCCUPIED = ("wait", "refuse")
+#: the online protocol's formats
+FORMATS = ("facts", "json")
 
 #: exit codes (clingo's 10/20/30, plus 1 for a stop and 65 for invalid input)
 EXIT_SOLVED, EXIT_UNSAT, EXIT_OPTIMAL, EXIT_INTERRUPTED = 10, 20, 30, 1
@@ -38,6 +42,11 @@ class Options:
     repair: bool = False
     time_limit: Optional[float] = None
     online: bool = False
+    #: a joiner whose start is occupied waits at the entrance until it is
+    #: free (``wait``), or is ``unplaced`` at once (``refuse``)
+    on_occupied: str = "wait"
+    #: the online protocol: fact batches ended by ``---``, or JSON lines
+    format: str = "facts"
     #: plain MAPF: ``batches`` inserts the team batch by batch with the
     #: method itself; ``joint`` plans everyone together (smallest horizon)
     initial: str = "batches"

@@ -61,6 +61,8 @@ class Parts:
         self._checks: Set[int] = set()
         self._budgets: Set[Tuple[int, int]] = set()
         self.rounds = 0
+        #: the current event time: chain entries before it are never joined again
+        self.now = 0
         self._str: Dict[Symbol, str] = {}
 
     def s(self, sym: Symbol) -> str:
@@ -77,8 +79,12 @@ class Parts:
 
     # -- slots ---------------------------------------------------------------
     def slot(self, agent: Agent, t0: int, bound: Bound) -> Optional[int]:
-        """The slot replanning ``agent`` from ``t0`` (grounded on first use)."""
+        """The slot replanning ``agent`` from ``t0`` (grounded on first use).
+
+        A joiner that waits at the entrance is planned from its entry time.
+        """
         state = self.state
+        t0 = max(t0, state.entry.get(agent, t0))
         key = (agent, t0, state.end[agent], state.goal.get(agent), bound, len(state.blocked_at(t0)))
         cached = self._slot_cache.get(key)
         if cached is not None and self._fits(self.slots[cached], agent, t0):
@@ -111,8 +117,10 @@ class Parts:
         for v, (lo, hi) in cells.items():
             sv = s(v)
             lines.append(f"reach({p},{sv},{lo},{hi}).")
+            # a slot may start after the event time (a joiner waiting to enter):
+            # the chains keep what earlier slots of this event may still join
             chains.links(lines, p, v, sv, lo, hi, t0, te, self.slot_chains, self.hold_chains,
-                         chains.SLOT_LINKS, t0)
+                         chains.SLOT_LINKS, min(t0, self.now))
         return "\n".join(lines)
 
     # -- plan versions -----------------------------------------------------------
@@ -126,7 +134,7 @@ class Parts:
             first, last = min(cells), max(cells)
             for v, lo, hi in stays(cells):
                 chains.links(lines, j, v, s(v), lo, hi, first, last, self.hold_chains, self.slot_chains,
-                             chains.HOLD_LINKS, first)
+                             chains.HOLD_LINKS, min(first, self.now))
         self.g.ground("\n".join(lines), [("hold", [Number(j)])])
         self.g.declare(ext("fixed", j))
         return j

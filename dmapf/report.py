@@ -162,15 +162,18 @@ def result(inst: Instance, state: State, rec: Record, vanish: bool, timing: Dict
             cells = {t: v for t, v in state.plan[a].items() if t >= inst.join_time(a)}
             plans[a] = cells
             moves += sum(1 for t in sorted(cells)[1:] if cells.get(t - 1, cells[t]) != cells[t])
+    entered = {a: min(plans[a]) for a in inst.joins if plans.get(a)}
     metrics = dict(rec.metrics)
     metrics.update(timing)
+    metrics["entry_wait"] = sum(t - inst.join_time(a) for a, t in entered.items())
     metrics.update(_costs(inst, state, rec, vanish))
     metrics.update(agents=len(inst.agents), changed=len(rec.changed), moves=moves,
                    unplaced=len(rec.unplaced), rerouted=len(rec.rerouted),
                    delayed=len(rec.delayed - rec.rerouted), delay_total=rec.delay_total)
     metrics.setdefault("horizon", metrics["makespan"])
     return Result(plans=plans, status=rec.status, changed=set(rec.changed), metrics=metrics,
-                  unplaced=list(rec.unplaced), unreachable=list(rec.unreachable), events=list(rec.events))
+                  unplaced=list(rec.unplaced), unreachable=list(rec.unreachable), events=list(rec.events),
+                  entered=entered)
 
 
 def summary(res: Result) -> str:

@@ -30,6 +30,9 @@ class Result:
     unreachable: List[Agent] = field(default_factory=list)
     #: ``(time, status, changed, time_ms)`` per event time
     events: List[Tuple[int, str, int, int]] = field(default_factory=list)
+    #: the time each joiner entered the map (later than its join time if it
+    #: waited at the entrance; its plan starts there)
+    entered: Dict[Agent, int] = field(default_factory=dict)
     #: every fact as read from a file or model (see :func:`from_symbols`);
     #: empty for a result built in code.  Not part of equality or the output.
     facts: List[Symbol] = field(default_factory=list, compare=False, repr=False)
@@ -43,6 +46,8 @@ class Result:
         for agent in sorted(self.plans):
             for time in sorted(self.plans[agent]):
                 out.append(Function("plan", [agent, Number(time), self.plans[agent][time]]))
+        for agent in sorted(self.entered):
+            out.append(Function("entered", [agent, Number(self.entered[agent])]))
         for agent in sorted(self.changed):
             out.append(Function("changed", [agent]))
         for agent in sorted(self.unplaced):
@@ -351,6 +356,8 @@ def _add_fact(res: Result, sym: Symbol, name: str, args: List[Symbol]) -> None:
         res.plans.setdefault(args[0], {}).setdefault(args[1].number, args[2])
     elif name == "status" and arity == 1 and _is_name(args[0]):
         res.status = res.status or args[0].name
+    elif name == "entered" and arity == 2 and _is_int(args[1]):
+        res.entered.setdefault(args[0], args[1].number)
     elif name == "changed" and arity == 1:
         res.changed.add(args[0])
     elif name == "unplaced" and arity == 1:

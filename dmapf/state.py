@@ -173,6 +173,10 @@ class State:
         #: when each agent was last (re)planned, for ``soc_lb``
         self.planned_at: Dict[Agent, int] = {}
         self.blocked: List[Tuple[Vertex, int]] = []
+        #: joiners that wait at the entrance: the time they enter (README "Events")
+        self.entry: Dict[Agent, int] = {}
+        #: agents held where they stand by a delay: the last time of the hold
+        self.held: Dict[Agent, int] = {}
         self.graph = inst.graph()
         self._cache: "OrderedDict[Tuple[Vertex, bool, int], List[int]]" = OrderedDict()
 
@@ -191,8 +195,27 @@ class State:
         self.end[agent] = self.end_of(agent)
 
     def present(self, t: int) -> List[Agent]:
-        """Agents with a plan that covers time ``t``."""
-        return [a for a in self.inst.agents if a in self.plan and t in self.plan[a]]
+        """Agents with a plan that covers time ``t``, or that have yet to enter (their
+        plan starts after ``t``: a joiner waiting at the entrance)."""
+        return [a for a in self.inst.agents if a in self.plan and self.plan[a]
+                and (t in self.plan[a] or min(self.plan[a]) > t)]
+
+    def on_map(self, agent: Agent, t: int) -> bool:
+        """Whether the agent's plan has it on the map at ``t``."""
+        return t in self.plan.get(agent, {})
+
+    def occupant(self, v: Vertex, t: int, but: Optional[Agent] = None) -> Optional[Agent]:
+        """The agent whose plan is at ``v`` at ``t`` (other than ``but``), if any."""
+        for a, cells in self.plan.items():
+            if a != but and cells.get(t) == v:
+                return a
+        return None
+
+    def first_free(self, v: Vertex, since: int, until: int, taken: Set[Tuple[Vertex, int]]) -> Optional[int]:
+        """The first time in ``since..until`` at which no plan (nor ``taken``) is at ``v``."""
+        busy = {t for cells in self.plan.values() for t, w in cells.items() if w == v and since <= t <= until}
+        busy |= {t for w, t in taken if w == v}
+        return next((t for t in range(since, until + 1) if t not in busy), None)
 
     def truncate(self, agent: Agent, t: int) -> None:
         """The agent's plan ends at ``t`` (it left, or stops where it stands)."""
@@ -234,7 +257,9 @@ class State:
         return cells[t0] if cells is not None and t0 in cells else self.inst.start[agent]
 
     def reachable(self, agent: Agent, t0: int) -> bool:
-        """Whether the agent can still reach its goal (if any) by the end of its presence."""
+        """Whether the agent can still reach its goal (if any) by the end of its presence
+        (from ``t0``, or from its entry if it is yet to enter)."""
+        t0 = max(t0, self.entry.get(agent, t0))
         goal = self.goal.get(agent)
         if goal is None:
             return True

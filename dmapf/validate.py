@@ -16,6 +16,8 @@ contract* strictly:
 - ``status/1`` is ``solved``, ``unsolved`` or ``interrupted``; a solved
   result names no agent ``unplaced``/``unreachable`` and reports no event
   that was not solved; an unsolved one names at least one such agent;
+- a joiner's plan starts at its ``entered/2`` time (its join time if none), never
+  before its join time; before it the agent is off the map;
 - every agent of the instance is exactly one of: planned (its plan covers its
   presence interval and reaches its goal, whatever the status), ``unplaced``
   (no plan) or ``unreachable`` (a plan from its join time up to an event
@@ -48,7 +50,7 @@ SOLVED = "solved"
 STATUSES = ("solved", "unsolved", "interrupted")
 #: the predicates of the result contract, with their arities
 SIGNATURES: Dict[str, int] = {"plan": 3, "status": 1, "changed": 1, "unplaced": 1, "unreachable": 1,
-                              "event_result": 4, "metric": 2, "meta": 2}
+                              "entered": 2, "event_result": 4, "metric": 2, "meta": 2}
 NO_STATUS = "the result has no status/1 fact"
 #: the first word of every invalid-input line on stderr
 PROG = "dmapf-validate"
@@ -141,7 +143,7 @@ def _result_problems(inst: Instance, res: Result, rules: _Rules) -> List[str]:
     """The facts one by one, the status, agents the instance does not know, events, metrics."""
     problems = _fact_problems(res.facts) + _status_problems(res)
     known = set(inst.agents)
-    named = set(res.plans) | set(res.changed) | set(res.unplaced) | set(res.unreachable)
+    named = set(res.plans) | set(res.changed) | set(res.unplaced) | set(res.unreachable) | set(res.entered)
     problems.extend(f"agent {agent}: not an agent of the instance" for agent in sorted(named - known))
     return problems + _event_problems(inst, res) + _metric_problems(inst, res, rules)
 
@@ -159,7 +161,7 @@ def _is_name(sym: Symbol) -> bool:
 def _shape_problem(fact: Symbol) -> Optional[str]:
     """Why a contract fact is malformed (an argument of the wrong type), or ``None``."""
     args = fact.arguments
-    if fact.name == "plan" and not _is_int(args[1]):
+    if fact.name in ("plan", "entered") and not _is_int(args[1]):
         return f"the time {args[1]} is not an integer"
     if fact.name == "status" and not _is_name(args[0]):
         return f"the status {args[0]} is not one of {', '.join(STATUSES)}"
@@ -182,6 +184,7 @@ def _shape_problem(fact: Symbol) -> Optional[str]:
 _UNIQUE: Dict[str, Tuple[Callable[[Sequence[Symbol]], object], Callable[[Sequence[Symbol]], str]]] = {
     "plan": (lambda a: (a[0], a[1]), lambda a: f"agent {a[0]} is on two vertices at t={a[1]}"),
     "status": (lambda a: (), lambda a: "a second status/1 fact"),
+    "entered": (lambda a: a[0], lambda a: f"a second entry time of agent {a[0]}"),
     "metric": (lambda a: a[0], lambda a: f"a second value of metric {a[0]}"),
     "meta": (lambda a: a[0], lambda a: f"a second value of meta {a[0]}"),
 }
@@ -251,7 +254,7 @@ def _metric_problems(inst: Instance, res: Result, rules: _Rules) -> List[str]:
     metrics = res.metrics
     problems = [f"metric({name},{value}): a negative value" for name, value in sorted(metrics.items()) if value < 0]
     counted = _counted_metrics(inst, res, rules)
-    for name in ("agents", "changed", "unplaced", "moves", "soc", "makespan"):
+    for name in ("agents", "changed", "unplaced", "moves", "soc", "makespan", "entry_wait"):
         if name in metrics and metrics[name] != counted[name]:
             problems.append(f"metric({name},{metrics[name]}): the result has {counted[name]}")
     if all(name in metrics for name in ("changed", "rerouted", "delayed")) \
@@ -279,8 +282,9 @@ def _counted_metrics(inst: Instance, res: Result, rules: _Rules) -> Dict[str, in
         if arrival is not None:
             soc += arrival - inst.join_time(agent)
             span = max(span, arrival)
+    wait = sum(t - inst.join_time(a) for a, t in res.entered.items() if a in inst.start)
     return {"agents": len(inst.agents), "changed": len(res.changed), "unplaced": len(set(res.unplaced)),
-            "moves": moves, "soc": soc, "makespan": span}
+            "moves": moves, "soc": soc, "makespan": span, "entry_wait": wait}
 
 
 def _last_arrival(plan: Plan, times: List[int], goals: GoalTimeline, on_goal: str) -> Optional[int]:
@@ -320,7 +324,7 @@ def _agent_problems(inst: Instance, res: Result, agent: Agent, rules: _Rules,
     if not plan:
         return problems + (["no plan, and not named unplaced/1 or unreachable/1"] if complete else [])
     goals = goal_timeline(inst, agent)
-    span = _span(inst, agent, plan, goals, rules)
+    span = _span(inst, agent, plan, goals, rules, res.entered.get(agent))
     problems += (_vertex_problems(inst, plan) + _step_problems(inst, plan) + _block_problems(inst, plan)
                  + _makespan_problems(plan, span) + _start_problems(inst, agent, plan, span))
     if complete:
@@ -348,7 +352,22 @@ def _naming_problems(inst: Instance, res: Result, agent: Agent, plan: Plan) -> L
         problems.append("unplaced but has a plan")
     if agent in res.changed and not plan and agent not in inst.paths:
         problems.append("changed/1 is given, but it has neither a plan nor an existing path")
-    return problems
+    return problems + _entry_problems(inst, res, agent, plan)
+
+
+def _entry_problems(inst: Instance, res: Result, agent: Agent, plan: Plan) -> List[str]:
+    """``entered(A,T)``: a joiner that waited at the entrance enters at T, no earlier than
+    its join time; before T it is not on the map (its plan starts at T)."""
+    if agent not in res.entered:
+        return []
+    entry, join = res.entered[agent], inst.join_time(agent)
+    if agent not in inst.joins:
+        return [f"entered({agent},{entry}) is given, but it has no join/2 fact"]
+    if entry < join:
+        return [f"entered({agent},{entry}) is before its join time t={join}"]
+    if not plan:
+        return [f"entered({agent},{entry}) is given, but it has no plan"]
+    return []
 
 
 def _unreachable_problems(inst: Instance, agent: Agent, plan: Plan, goals: GoalTimeline, span: _Span) -> List[str]:
@@ -373,9 +392,11 @@ def _unreachable_problems(inst: Instance, agent: Agent, plan: Plan, goals: GoalT
     return problems
 
 
-def _span(inst: Instance, agent: Agent, plan: Plan, goals: GoalTimeline, rules: _Rules) -> _Span:
-    """The agent's presence interval; under ``vanish`` it ends at the first arrival."""
-    join = inst.join_time(agent)
+def _span(inst: Instance, agent: Agent, plan: Plan, goals: GoalTimeline, rules: _Rules,
+          entry: Optional[int] = None) -> _Span:
+    """The agent's presence interval, from its entry (``entered/2``, else its join
+    time); under ``vanish`` it ends at the first arrival."""
+    join = inst.join_time(agent) if entry is None else max(entry, inst.join_time(agent))
     limit = horizon_end(inst, agent, rules.horizon)
     end = inst.leaves.get(agent, limit)
     if rules.on_goal == "vanish":

@@ -591,7 +591,8 @@ def test_changed_of_an_agent_without_plan_or_path(tmp_path: Path) -> None:
 
 
 def test_unknown_facts(tmp_path: Path) -> None:
-    contract = "plan/3, status/1, changed/1, unplaced/1, unreachable/1, event_result/4, metric/2, meta/2"
+    contract = ("plan/3, status/1, changed/1, unplaced/1, unreachable/1, entered/2, event_result/4, metric/2, "
+                "meta/2")
     assert check_text(tmp_path, VALID + "foo(1). plan(1,2). status. metric(soc).\n") == [
         f"{fact}: not a fact of the result contract ({contract})"
         for fact in ("foo(1)", "plan(1,2)", "status", "metric(soc)")]
