@@ -37,7 +37,7 @@ from dmapf import retime as retiming
 from dmapf.conflicts import collisions
 from dmapf.events import Event, of_instance
 from dmapf.grounding import Grounder, Outcome, Stopped, Stopper
-from dmapf.instance import Instance
+from dmapf.instance import InputError, Instance
 from dmapf.options import EXIT_INTERRUPTED, EXIT_OPTIMAL, EXIT_SOLVED, EXIT_UNSAT, STRATEGIES, Options  # noqa: F401
 from dmapf.parts import Parts, ext
 from dmapf.report import EventLog, Record, names, result
@@ -81,6 +81,8 @@ class Base:
         self.bound = self.first_bound()
         #: each agent's plan before the current event changed it
         self.journal: Dict[Agent, Optional[Cells]] = {}
+        #: the plans of the event's delayed or displaced agents before it
+        self.deviated: Dict[Agent, Cells] = {}
 
     # -- plumbing ---------------------------------------------------------------
     def fresh_parts(self) -> Parts:
@@ -142,8 +144,11 @@ class Base:
                                f"{'optimal' if best.proven else 'budget reached'}")
         return best
 
-    def solve_soft(self, slots: Dict[Agent, int], agents: List[Agent], nc: List[Agent]) -> Outcome:
-        """Replan ``agents`` with collisions against ``nc`` as weak constraints.
+    def solve_soft(self, slots: Dict[Agent, int], agents: List[Agent], nc: List[Agent],
+                   kept: Sequence[Agent] = ()) -> Outcome:
+        """Replan ``agents`` with collisions against ``nc`` as weak constraints
+        (``kept`` slots follow their current plans: a delayed or displaced agent's
+        forced plan, whose collisions count the same way).
 
         The optimisation of step 3c, also the retime tier's tentative plans;
         bounded by ``--expand-budget`` conflicts.  If the budget runs out
@@ -153,7 +158,7 @@ class Base:
         self.parts.activate(slots, nc)
         soft = ext("soft")
         self.parts.g.set(soft, True)
-        assume = self.replanning(slots, agents)
+        assume = self.replanning(slots, agents, kept)
         try:
             best = self.solve(assume, optimize=True, budget=self.opts.expand_budget)
             if best.sat is None:
@@ -168,18 +173,20 @@ class Base:
 class Steps(Base):
     """The paper's steps: step 1, expansion (3c), subset search (3a), and their loop."""
 
-    def step1(self, t: int, initial: List[Agent], nc: List[Agent]) -> bool:
-        """Step 1: plan ``initial`` with every other plan fixed."""
-        slots = self.slots_for(initial, t)
+    def step1(self, t: int, initial: List[Agent], nc: List[Agent], kept: Sequence[Agent] = ()) -> bool:
+        """Step 1: plan ``initial`` with every other plan fixed (``kept``: the
+        forced plans of delayed or displaced agents, checked as they are)."""
+        slots = self.slots_for(list(initial) + list(kept), t)
         self.parts.activate(slots, nc)
-        assume = self.replanning(slots, initial)
+        assume = self.replanning(slots, initial, kept)
         # with --quality soc, one optimising call both decides step 1 and
         # runs the soc phase (a second call cost about 20 ms per event)
         soc = self.opts.quality == "soc"
         first = self.solve(assume, optimize=soc, budget=self.opts.soc_budget if soc else None)
         if soc and first.sat is None:  # the budget ran out before any plan: decide without it
             first, soc = self.solve(assume), False
-        self.log.add("step1", t, f"step 1: plan {names(initial)} with all other plans fixed: "
+        forced = f", the forced plans of {names(kept)} kept" if kept else ""
+        self.log.add("step1", t, f"step 1: plan {names(initial)} with all other plans fixed{forced}: "
                                  f"{'SAT' if first.sat else 'UNSAT'}", conflict=tuple(initial),
                      nc=len(nc), sat=first.sat)
         if not first.sat:
@@ -196,18 +203,24 @@ class Steps(Base):
             self.commit(a, t, plans[a])
         return True
 
-    def expand(self, t: int, conflict: List[Agent], nc: List[Agent]) -> Tuple[List[Agent], bool]:
+    def expand(self, t: int, conflict: List[Agent], nc: List[Agent],
+               kept: Sequence[Agent] = ()) -> Tuple[List[Agent], bool]:
         """Step 3c: replan all of C, collisions with NC as weak constraints.
 
         The model's own ``hit``/``hit_h`` atoms say who collided: the NC
         agents hit join C, the collision-free C agents move to NC.  Returns
         the new C and whether no collision was left (the event is solved).
+        ``kept`` agents of C (delayed or displaced) keep their forced plans:
+        these are their tentative plans, as the others' are this optimum.
         """
         while True:
             slots = self.slots_for(conflict, t)
-            best = self.solve_soft(slots, conflict, nc)
+            best = self.solve_soft(slots, [a for a in conflict if a not in kept], nc, kept)
             if best.sat:
                 break
+            if kept:  # a forced plan that cannot be kept at all (it misses its goal): replan it
+                kept = ()
+                continue
             self.widen(f"step 3c: C={names(conflict)} cannot be planned together", t)
         self.record.all_proven = self.record.all_proven and best.proven
         self.record.metrics["expansions"] += 1
@@ -219,7 +232,7 @@ class Steps(Base):
                                   f"join C; collision-free {names(free)} move to NC",
                      conflict=tuple(conflict), nc=len(nc), sat=True, subset=tuple(sorted(hit)))
         for a in conflict:
-            self.commit(a, t, plans[a], fixed=a not in collided)
+            self.commit(a, t, plans[a], fixed=a not in collided, replanned=a not in kept)
         if not hit:
             return [], True
         conflict = sorted(collided) + sorted(a for a in hit if a not in collided)
@@ -286,15 +299,20 @@ class Steps(Base):
         """Every plan now, for the event log (only with ``Options.snapshots``)."""
         return {a: dict(c) for a, c in self.state.plan.items()} if self.opts.snapshots else None
 
-    def resolve(self, t: int, initial: List[Agent]) -> None:
-        """Steps 1-3 of the method (strategies ``conflict`` and ``enumerate``)."""
+    def resolve(self, t: int, initial: List[Agent], kept: Sequence[Agent] = ()) -> None:
+        """Steps 1-3 of the method (strategies ``conflict`` and ``enumerate``).
+
+        ``kept``: delayed or displaced agents; their forced plans are tentative
+        (kept in step 1 and in the first expansion), and they are in C.
+        """
         everyone = [a for a in self.state.present(t) if a not in initial] + initial
-        if self.step1(t, initial, [a for a in everyone if a not in initial]):
+        if self.step1(t, initial, [a for a in everyone if a not in initial and a not in kept], kept):
             return
-        conflict = list(initial)
+        conflict = list(initial) + [a for a in kept if a not in initial]
         seen: Set[Tuple[Bound, frozenset]] = set()
         while True:
-            conflict, done = self.expand(t, conflict, [a for a in everyone if a not in conflict])
+            conflict, done = self.expand(t, conflict, [a for a in everyone if a not in conflict], kept)
+            kept = ()
             if done or self.subset(t, conflict, [a for a in everyone if a not in conflict]):
                 return
             state = (self.bound, frozenset(conflict))
@@ -358,30 +376,35 @@ class Strategies(Steps):
             self.commit(a, t, plans[a], replanned=slots[a] in replanned)
         self.record.bump("subset", sum(1 for a in everyone if a not in initial and slots[a] in replanned))
 
-    def retime(self, t: int, new: List[Agent], forced: List[Agent]) -> bool:
+    def retime(self, t: int, new: List[Agent], forced: List[Agent], kept: Sequence[Agent] = ()) -> bool:
         """The retime tier: step 1, else delay the existing agents that the new
         agents' tentative plans hit, along their own routes (clingo-dl).
 
-        Returns whether it resolved the event; otherwise the conflict
-        resolution runs, from the plans as they are now.
+        Delayed or displaced agents (``kept``) are retimed too: their forced
+        plans are their tentative plans.  Returns whether it resolved the
+        event; otherwise the conflict resolution runs, from the plans as
+        they are now.
         """
         self.record.metrics.setdefault("retimed", 0)
         initial = new + [a for a in forced if a not in new]
-        nc = [a for a in self.state.present(t) if a not in initial]
-        if self.step1(t, initial, nc):
+        nc = [a for a in self.state.present(t) if a not in initial and a not in kept]
+        if self.step1(t, initial, nc, kept):
             return True
-        slots = self.slots_for(initial, t)
-        tentative = self.solve_soft(slots, initial, nc)
+        slots = self.slots_for(initial + list(kept), t)
+        tentative = self.solve_soft(slots, initial, nc, kept)
         if not tentative.sat:
             self.log.add("retime", t, f"retime tier: {names(initial)} cannot be planned even with soft "
                                       f"collisions; falling back to conflict resolution", sat=False)
             return False
         _collided, hit = self.parts.hits(tentative, slots)
-        if not hit:
-            self.log.add("retime", t, "retime tier: the tentative plans hit no existing agent; "
+        retimed = sorted(set(hit) | set(kept))
+        if not hit or any(min(self.state.plan[a]) > t for a in retimed):
+            why = "hit no existing agent" if not hit else "hit a joiner that is yet to enter"
+            self.log.add("retime", t, f"retime tier: the tentative plans {why}; "
                                       "falling back to conflict resolution", sat=False)
             return False
-        return self.retime_solve(t, initial, slots, sorted(hit), [a for a in nc if a not in hit])
+        return self.retime_solve(t, initial, {a: slots[a] for a in initial}, retimed,
+                                 [a for a in nc if a not in hit])
 
     def retime_solve(self, t: int, initial: List[Agent], slots: Dict[Agent, int], retimed: List[Agent],
                      fixed: List[Agent]) -> bool:
@@ -526,10 +549,87 @@ class Strategies(Steps):
 
 
 
-class Method(Strategies):
+class Deviations(Strategies):
+    """Execution that deviates from the plans: ``delay(A,T,D)`` and ``position(A,V,T)``.
+
+    The event's forced plan of the agent (held, or back from where it really
+    is onto its route) is tentative: the method keeps it in step 1 and in
+    the first expansion, and collisions with it start the conflict resolution.
+    """
+
+    def deviations(self, ev: Event) -> None:
+        """Refuse (:class:`InputError`, before anything changes) a delay or position
+        that cannot happen: the agent is not on the map, or the position is not
+        one step from where it was, or another agent is there."""
+        t, state = ev.time, self.state
+        where: Dict[Agent, Symbol] = {}
+        for a, v in ev.positions:
+            fact = f"position({a},{v},{t})"
+            if not (state.on_map(a, t - 1) and state.on_map(a, t)):
+                raise InputError(f"{fact}: agent {a} is not on the map at t={t - 1} and t={t}")
+            was = state.plan[a][t - 1]
+            if v != was and not self.inst.has_edge(was, v):
+                raise InputError(f"{fact}: {v} is not one step from {was}, where agent {a} was at t={t - 1}")
+            if state.held.get(a, t - 1) >= t and v != was:
+                raise InputError(f"{fact}: agent {a} is held at {was} by a delay")
+            where[a] = v
+        for a, v in where.items():
+            now = {b: where.get(b, cells.get(t)) for b, cells in state.plan.items() if b != a}
+            other = next((b for b, w in now.items() if w == v), None)
+            if other is not None:
+                raise InputError(f"position({a},{v},{t}): agent {other} is at {v} at t={t}")
+            was = state.plan[a][t - 1]
+            swap = next((b for b, w in now.items() if w == was != v and state.plan[b].get(t - 1) == v), None)
+            if swap is not None:
+                raise InputError(f"position({a},{v},{t}): agent {a} would swap with agent {swap}")
+        for a, d in ev.delays:
+            if not state.on_map(a, t):
+                raise InputError(f"delay({a},{t},{d}): agent {a} is not on the map at t={t}")
+
+    def deviate(self, ev: Event) -> List[Agent]:
+        """Apply an event's delays and positions; the agents whose forced plans are tentative."""
+        t, state = ev.time, self.state
+        kept: List[Agent] = []
+        for a, v in ev.positions:
+            old = state.plan[a]
+            if old[t] == v:
+                continue  # where it was planned to be: no deviation
+            back = [] if v == old[t - 1] or self.inst.has_edge(v, old[t]) else [old[t - 1]]
+            tail = back + [old[tt] for tt in sorted(old) if tt >= t]
+            self.force(a, t, {t: v, **{t + 1 + i: w for i, w in enumerate(tail)}}, t)
+            kept.append(a)
+        for a, d in ev.delays:
+            old = state.plan[a]
+            held = max(t, state.held.get(a, t)) + d
+            cells = {tt: old[t] for tt in range(t, held + 1)}
+            cells.update({tt + d: old[tt] for tt in sorted(old) if tt > t and tt + d > held})
+            state.held[a] = held
+            self.force(a, t, cells, held)
+            if a not in kept:
+                kept.append(a)
+        for a in [a for a in kept if not state.reachable(a, state.held.get(a, t))]:
+            kept.remove(a)  # it stops where it stands; the rest of the event goes on
+            state.truncate(a, t)
+            self.parts.drop_version(a)
+            self.fail(a, t, f"t={t}: agent {a} cannot reach its goal {state.goal.get(a)} after "
+                            f"deviating from its plan", unreachable=True)
+        return kept
+
+    def force(self, agent: Agent, t: int, cells: Cells, since: int) -> None:
+        """Make ``cells`` (from ``t``, cut at the end of the agent's presence) its plan;
+        its lower bound counts from ``since``."""
+        self.deviated.setdefault(agent, self.state.plan[agent])
+        end = self.state.end[agent]
+        self.parts.commit(agent, t, {tt: v for tt, v in cells.items() if tt <= end})
+        self.state.planned_at[agent] = since
+        self.log.add("deviate", t, f"t={t}: agent {agent} deviates from its plan; its forced plan "
+                                   f"(held through t={since}) is tentative")
+
+
+class Method(Deviations):
     """One run of the method: the event loop over the strategies."""
 
-    def event(self, t: int, new: List[Agent], forced: List[Agent]) -> Tuple[str, int]:
+    def event(self, t: int, new: List[Agent], forced: List[Agent], kept: Sequence[Agent] = ()) -> Tuple[str, int]:
         """Resolve the conflicts of one event time with the chosen strategy; (status, changed).
 
         Under ``--on-occupied wait``, when no plan exists the joiners try to
@@ -539,7 +639,7 @@ class Method(Strategies):
         retries = 0
         while True:
             try:
-                return self.attempt(t, new, forced)
+                return self.attempt(t, new, forced, kept)
             except Unsolvable:
                 if new and self.opts.on_occupied == "wait" and retries < ENTRY_RETRIES:
                     retries += 1
@@ -547,7 +647,7 @@ class Method(Strategies):
                     new = self.postpone(t, new)  # the joiners that cannot enter are unplaced
                     if new:
                         continue
-                self.undo(t, new, forced)
+                self.undo(t, new, forced + [a for a in kept if a not in forced])
                 self.record.status = "unsolved"
                 self.log.add("unsolvable", t, f"t={t}: no plan even with everyone replanned; "
                                               f"{len(new)} new agents unplaced")
@@ -555,26 +655,28 @@ class Method(Strategies):
             except Stopped:
                 # a time limit or a signal mid-event: tentative plans may collide,
                 # so the event is undone and its agents are named
-                self.undo(t, new, forced, final=True)
+                self.undo(t, new, forced + [a for a in kept if a not in forced], final=True)
                 raise
 
-    def attempt(self, t: int, new: List[Agent], forced: List[Agent]) -> Tuple[str, int]:
+    def attempt(self, t: int, new: List[Agent], forced: List[Agent], kept: Sequence[Agent] = ()) -> Tuple[str, int]:
         """One try at an event time (raises :class:`Unsolvable`); (status, changed)."""
         self.bound = self.first_bound()
         self.journal = {}
         initial = new + [a for a in forced if a not in new]
-        if not initial:
-            return "solved", 0
+        kept = [a for a in kept if a not in initial]
         strategy = self.opts.strategy
-        if strategy == "retime" and self.retime(t, new, forced):
+        if not initial and not kept:
+            pass
+        elif strategy == "retime" and self.retime(t, new, forced, kept):
             pass
         elif strategy == "replan-all":
-            self.replan_all(t, initial)
+            self.replan_all(t, initial + kept)
         elif strategy == "min-change":
             self.min_change(t, initial)
         else:
-            self.resolve(t, initial)
+            self.resolve(t, initial, kept)
         before = {a: c for a, c in self.journal.items() if a not in new and c is not None}
+        before.update(self.deviated)  # a deviated agent's plan changed at the event, forced or not
         return "solved", self.record.note_changes(t, before, self.state.plan, self.state.goal)
 
     def postpone(self, t: int, new: List[Agent]) -> List[Agent]:
@@ -662,9 +764,13 @@ class Method(Strategies):
                 self.parts.drop_version(a)
         self.journal = {}
 
-    def apply(self, ev: Event) -> Tuple[List[Agent], List[Agent]]:
-        """Apply an event's changes at its time; the new agents and the forced ones."""
+    def apply(self, ev: Event) -> Tuple[List[Agent], List[Agent], List[Agent]]:
+        """Apply an event's changes at its time; the new agents, the forced ones and
+        the deviated ones (raises :class:`InputError` before any change for a
+        delay or position that cannot happen)."""
         t, state = ev.time, self.state
+        self.deviations(ev)
+        self.deviated = {}
         forced: List[Agent] = list(ev.replan)
         for a in ev.leaves:
             state.end[a] = min(state.end[a], t)
@@ -693,7 +799,8 @@ class Method(Strategies):
         for a in [a for a in new if not state.reachable(a, t)]:
             new.remove(a)
             self.fail(a, t, f"t={t}: agent {a} cannot reach its goal {state.goal.get(a)}", unreachable=True)
-        return new, forced
+        kept = self.deviate(ev)
+        return new, forced, kept
 
     def fail(self, agent: Agent, t: int, text: str, unreachable: bool = False) -> None:
         """An agent the event cannot place (or that cannot reach its goal)."""
@@ -709,9 +816,9 @@ class Method(Strategies):
             self.rebuild(t)
         failures = len(self.record.unplaced) + len(self.record.unreachable)
         self.parts.now = t
-        new, forced = self.apply(ev)
+        new, forced, kept = self.apply(ev)
         self.log.add("event", t, f"event t={t}: {ev.describe()}", conflict=tuple(new))
-        status, changed = self.event(t, new, forced)
+        status, changed = self.event(t, new, forced, kept)
         self.parts.release_event(t)
         if len(self.record.unplaced) + len(self.record.unreachable) > failures:
             status = "unsolved"

@@ -193,7 +193,12 @@ class DmapfApp(clingo.application.Application):
         if self.opts.online:
             self.code = online_session(inst, self.opts, stopper, ctl, sys.stdin, sys.stdout)
             return
-        res, self.code = run(inst, self.opts, stopper, ctl=ctl)
+        try:
+            res, self.code = run(inst, self.opts, stopper, ctl=ctl)
+        except InputError as err:  # a delay or position that cannot happen where the plans are
+            stderr(f"dmapf: invalid input: {err}")
+            self.code = EXIT_INVALID
+            return
         if self.opts.out:
             write_result(self.opts.out, res)
         print(summary(res))

@@ -206,6 +206,10 @@ def _agent_facts(inst: Instance) -> Iterable[Tuple[Agent, Symbol]]:
         yield agent, Function("leave", [agent, Number(time)])
     for agent, vertex, time in inst.retargets:
         yield agent, Function("retarget", [agent, vertex, Number(time)])
+    for agent, time, steps in inst.delays:
+        yield agent, Function("delay", [agent, Number(time), Number(steps)])
+    for agent, vertex, time in inst.positions:
+        yield agent, Function("position", [agent, vertex, Number(time)])
 
 
 def _agent_problems(inst: Instance) -> List[str]:
@@ -259,6 +263,10 @@ def _event_facts(inst: Instance) -> Iterable[Tuple[Symbol, int]]:
         yield Function("block", [vertex, Number(time)]), time
     for agent, vertex, time in inst.retargets:
         yield Function("retarget", [agent, vertex, Number(time)]), time
+    for agent, time, steps in inst.delays:
+        yield Function("delay", [agent, Number(time), Number(steps)]), time
+    for agent, vertex, time in inst.positions:
+        yield Function("position", [agent, vertex, Number(time)]), time
 
 
 def _event_problems(inst: Instance, horizon: str) -> List[str]:
@@ -279,6 +287,51 @@ def _event_problems(inst: Instance, horizon: str) -> List[str]:
             problems.append(_problem(inst, fact, f"agent {agent} has path/3 facts, so it cannot join"))
     for agent, time in sorted(inst.leaves.items()):
         problems.extend(_leave_problems(inst, agent, time, horizon))
+    return problems + _deviation_problems(inst, horizon)
+
+
+def _deviation_problems(inst: Instance, horizon: str) -> List[str]:
+    """``delay/3`` and ``position/3``: while the agent is present, one per agent and time.
+
+    A delay of D >= 1 steps at T >= join holds the agent through T+D, which
+    must lie within its presence; a position at T needs the step T-1 >= join
+    it deviates from, and a vertex.  Whether the agent is on the map then
+    (it may wait at the entrance, or have vanished) is known only when the
+    event happens (:meth:`control.Method.deviations`).
+    """
+    problems, seen = [], set()
+    known = set(inst.agents)
+    for agent, time, steps in inst.delays:
+        fact = Function("delay", [agent, Number(time), Number(steps)])
+        if agent not in known:
+            continue  # named by the agent checks
+        end = presence_end(inst, agent, horizon)
+        if steps < 1:
+            problems.append(_problem(inst, fact, f"the delay {steps} is not a positive number of steps"))
+        elif time < inst.join_time(agent):
+            problems.append(_problem(inst, fact, f"agent {agent} is delayed at t={time}, before it joins "
+                                                 f"at t={inst.join_time(agent)}"))
+        elif time + steps > end:
+            problems.append(_problem(inst, fact, f"the delay holds agent {agent} to t={time + steps}, after "
+                                                 f"its presence ends at t={end}"))
+        if ("delay", agent, time) in seen:
+            problems.append(_problem(inst, fact, f"a second delay of agent {agent} at t={time}"))
+        seen.add(("delay", agent, time))
+    for agent, vertex, time in inst.positions:
+        fact = Function("position", [agent, vertex, Number(time)])
+        if agent not in known:
+            continue
+        why = _vertex_problem(inst, vertex)
+        if why:
+            problems.append(_problem(inst, fact, why))
+        elif time <= inst.join_time(agent):
+            problems.append(_problem(inst, fact, f"agent {agent} has no step before t={time} to deviate from "
+                                                 f"(it joins at t={inst.join_time(agent)})"))
+        elif time > presence_end(inst, agent, horizon):
+            problems.append(_problem(inst, fact, f"agent {agent} is no longer present at t={time}"))
+        if ("position", agent, time) in seen:
+            problems.append(_problem(inst, fact, f"a second position of agent {agent} at t={time}"))
+        seen.add(("position", agent, time))
     return problems
 
 

@@ -18,8 +18,10 @@ from .instance import InputError, Instance, from_symbols
 Agent = Symbol
 Vertex = Symbol
 
-#: the event predicates and their arities (the time is the last argument)
-EVENT_SIGNATURES = {"join": 2, "leave": 2, "block": 2, "retarget": 3}
+#: the event predicates and their arities
+EVENT_SIGNATURES = {"join": 2, "leave": 2, "block": 2, "retarget": 3, "delay": 3, "position": 3}
+#: where an event fact holds its time (the last argument unless named here)
+TIME_ARGUMENT = {"delay": 1}
 #: the facts that introduce a new agent in an online batch
 AGENT_SIGNATURES = {"agent": 1, "start": 2, "goal": 2}
 
@@ -33,6 +35,10 @@ class Event:
     leaves: List[Agent] = field(default_factory=list)
     blocks: List[Vertex] = field(default_factory=list)
     retargets: List[Tuple[Agent, Vertex]] = field(default_factory=list)
+    #: ``(agent, steps)``: the agent stays where it is for that many more steps
+    delays: List[Tuple[Agent, int]] = field(default_factory=list)
+    #: ``(agent, vertex)``: the agent is really at that vertex (not where planned)
+    positions: List[Tuple[Agent, Vertex]] = field(default_factory=list)
     #: agents whose input path must be replanned at t=0 (it stops short of
     #: its goal, or, under --repair, it collides with an earlier path)
     replan: List[Agent] = field(default_factory=list)
@@ -41,16 +47,28 @@ class Event:
         """One line for the trace."""
         def names(agents: Iterable[Agent]) -> str:
             return "{" + ",".join(str(a) for a in sorted(agents)) + "}"
-        return (f"join {names(self.joins)}, leave {names(self.leaves)}, block {len(self.blocks)} cells, "
+        text = (f"join {names(self.joins)}, leave {names(self.leaves)}, block {len(self.blocks)} cells, "
                 f"retarget {names(a for a, _ in self.retargets)}")
+        if self.delays or self.positions:
+            text += f", delay {names(a for a, _ in self.delays)}, position {names(a for a, _ in self.positions)}"
+        return text
+
+
+def time_of(fact: Symbol) -> Symbol:
+    """The time argument of an event fact."""
+    return fact.arguments[TIME_ARGUMENT.get(fact.name, len(fact.arguments) - 1)]
 
 
 def add_fact(events: Dict[int, Event], fact: Symbol) -> None:
     """Add one event fact to the events by time."""
-    time = fact.arguments[-1].number
+    time = time_of(fact).number
     ev = events.setdefault(time, Event(time))
     first = fact.arguments[0]
-    if fact.name == "join":
+    if fact.name == "delay":
+        ev.delays.append((first, fact.arguments[2].number))
+    elif fact.name == "position":
+        ev.positions.append((first, fact.arguments[1]))
+    elif fact.name == "join":
         ev.joins.append(first)
     elif fact.name == "leave":
         ev.leaves.append(first)
@@ -67,6 +85,8 @@ def instance_facts(inst: Instance) -> List[Symbol]:
     out += [Function("leave", [a, Number(t)]) for a, t in sorted(inst.leaves.items())]
     out += [Function("block", [v, Number(t)]) for v, t in inst.blocks]
     out += [Function("retarget", [a, v, Number(t)]) for a, v, t in inst.retargets]
+    out += [Function("delay", [a, Number(t), Number(d)]) for a, t, d in inst.delays]
+    out += [Function("position", [a, v, Number(t)]) for a, v, t in inst.positions]
     return out
 
 
@@ -83,8 +103,8 @@ def of_instance(inst: Instance, planned_first: bool) -> Tuple[Event, Dict[int, E
     if not planned_first:
         events[0] = Event(0, joins=[a for a in inst.agents if a not in inst.paths and inst.join_time(a) == 0])
     for fact in instance_facts(inst):
-        time = fact.arguments[-1].number
-        if planned_first and time == 0 and fact.name != "join":
+        time = time_of(fact).number
+        if planned_first and time == 0 and fact.name not in ("join", "delay", "position"):
             add_fact({0: before}, fact)
         elif not planned_first and fact.name == "join" and time == 0:
             continue  # already among the t=0 joiners
@@ -97,8 +117,10 @@ def of_batch(symbols: Sequence[Symbol], inst: Instance, last: int) -> Tuple[Inst
     """An online batch: its new agents (as an instance) and its events by time.
 
     A batch may introduce agents (``agent/start/goal`` with ``join/2``) and
-    hold ``leave/2``, ``block/2``, ``retarget/3`` facts, all at times no
-    earlier than ``last``, the last event processed.
+    hold ``leave/2``, ``block/2``, ``retarget/3``, ``delay/3``,
+    ``position/3`` facts, all at times no earlier than ``last``, the last
+    event processed.  (Whether a delay or position can happen is checked
+    when the event is applied: :meth:`control.Method.deviations`.)
     """
     fresh = from_symbols([s for s in symbols if s.name in AGENT_SIGNATURES])
     for a in fresh.agents:
@@ -115,8 +137,8 @@ def of_batch(symbols: Sequence[Symbol], inst: Instance, last: int) -> Tuple[Inst
             continue
         if EVENT_SIGNATURES.get(sym.name) != len(sym.arguments):
             raise InputError(f"{sym}: not an event fact (agent/1, start/2, goal/2, join/2, "
-                             f"leave/2, block/2, retarget/3)")
-        when = sym.arguments[-1]
+                             f"leave/2, block/2, retarget/3, delay/3, position/3)")
+        when = time_of(sym)
         if when.type != SymbolType.Number:
             raise InputError(f"{sym}: the time {when} is not an integer")
         if when.number < last:
@@ -126,8 +148,22 @@ def of_batch(symbols: Sequence[Symbol], inst: Instance, last: int) -> Tuple[Inst
             raise InputError(f"{sym}: unknown agent {agent}")
         if sym.name == "join":
             fresh.joins[agent] = when.number
+        problem = _deviation_problem(sym, inst)
+        if problem:
+            raise InputError(f"{sym}: {problem}")
         add_fact(events, sym)
     for a in fresh.agents:
         if a not in fresh.joins:
             raise InputError(f"agent({a}): a new agent needs join/2")
     return fresh, events
+
+
+def _deviation_problem(sym: Symbol, inst: Instance) -> str:
+    """Why a ``delay/3`` or ``position/3`` fact of a batch is malformed ('' if it is not)."""
+    if sym.name == "delay":
+        steps = sym.arguments[2]
+        if steps.type != SymbolType.Number or steps.number < 1:
+            return f"the delay {steps} is not a positive integer"
+    if sym.name == "position" and sym.arguments[1] not in inst.adj:
+        return f"{sym.arguments[1]} is not a vertex"
+    return ""

@@ -32,6 +32,7 @@ SIGNATURES: Dict[str, int] = {
     "vertex": 1, "edge": 2, "grid": 2, "obstacle": 1,
     "agent": 1, "start": 2, "goal": 2, "makespan": 1,
     "path": 3, "join": 2, "leave": 2, "block": 2, "retarget": 3,
+    "delay": 3, "position": 3,
 }
 
 Vertex = Symbol
@@ -57,6 +58,10 @@ class Instance:
     leaves: Dict[Agent, int] = field(default_factory=dict)
     blocks: List[Tuple[Vertex, int]] = field(default_factory=list)
     retargets: List[Tuple[Agent, Vertex, int]] = field(default_factory=list)
+    #: ``delay(A,T,D)``: A stays where it is at T for D more steps
+    delays: List[Tuple[Agent, int, int]] = field(default_factory=list)
+    #: ``position(A,V,T)``: A is really at V at T
+    positions: List[Tuple[Agent, Vertex, int]] = field(default_factory=list)
     grid: Optional[Tuple[int, int]] = None
     obstacles: Set[Vertex] = field(default_factory=set)
     sha256: str = ""
@@ -300,7 +305,7 @@ def from_symbols(symbols: Iterable[Symbol], sha256: str = "", origin: Optional[D
             _graph_fact(inst, fact, vertex_set, edges)
         elif fact.name in ("agent", "start", "goal", "path"):
             _agent_fact(inst, fact, agent_set)
-        elif fact.name in ("join", "leave", "block", "retarget"):
+        elif fact.name in ("join", "leave", "block", "retarget", "delay", "position"):
             _event_fact(inst, fact)
     if inst.grid is not None:
         _grid_graph(inst.grid, inst.obstacles, vertex_set, edges)
@@ -312,6 +317,8 @@ def from_symbols(symbols: Iterable[Symbol], sha256: str = "", origin: Optional[D
     inst.agents = sorted(agent_set)
     inst.blocks.sort(key=lambda b: b[1])
     inst.retargets.sort(key=lambda r: r[2])
+    inst.delays.sort(key=lambda d: (d[1], d[0]))
+    inst.positions.sort(key=lambda p: (p[2], p[0]))
     return inst
 
 
@@ -365,8 +372,11 @@ def _agent_fact(inst: Instance, fact: Symbol, agent_set: Dict[Agent, None]) -> N
 
 
 def _event_fact(inst: Instance, fact: Symbol) -> None:
-    """join/2, leave/2, block/2, retarget/3."""
+    """join/2, leave/2, block/2, retarget/3, delay/3 (time second), position/3."""
     name, args = fact.name, fact.arguments
+    if name == "delay":
+        inst.delays.append((args[0], _number(inst, args[1], fact), _number(inst, args[2], fact)))
+        return
     when = _number(inst, args[-1], fact)
     if name == "join":
         inst.joins[args[0]] = when
@@ -374,6 +384,8 @@ def _event_fact(inst: Instance, fact: Symbol) -> None:
         inst.leaves[args[0]] = when
     elif name == "block":
         inst.blocks.append((args[0], when))
+    elif name == "position":
+        inst.positions.append((args[0], args[1], when))
     else:
         inst.retargets.append((args[0], args[1], when))
 

@@ -85,13 +85,18 @@ class Parts:
         """
         state = self.state
         t0 = max(t0, state.entry.get(agent, t0))
-        key = (agent, t0, state.end[agent], state.goal.get(agent), bound, len(state.blocked_at(t0)))
+        key = (agent, t0, state.end[agent], state.goal.get(agent), bound, len(state.blocked_at(t0)),
+               state.held.get(agent))
         cached = self._slot_cache.get(key)
         if cached is not None and self._fits(self.slots[cached], agent, t0):
             return cached
-        cells = state.window(agent, t0, bound)
+        held = state.held.get(agent, t0)
+        cells = state.window(agent, max(t0, held), bound)
         if cells is None:
             return None
+        if held > t0:  # a delay holds it where it stands through `held`: only there until then
+            v = state.plan[agent][held]
+            cells[v] = (t0, cells[v][1])
         p = len(self.slots)
         self.slots.append(Slot(p, agent, t0, cells, sum(hi - lo + 1 for lo, hi in cells.values())))
         self._slot_cache[key] = p

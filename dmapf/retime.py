@@ -79,6 +79,8 @@ def facts(parts: Parts, state: State, e: int, t: int, timings: Dict[Agent, Timin
         lines.append(f"route_end({e},{sa},{last},{timing.end}).")
         if timing.vanishes:
             lines.append(f"vanishes({e},{sa}).")
+        if state.held.get(a, t) > t:  # a delay holds it on route[0]
+            lines.append(f"hold_until({e},{sa},{state.held[a]}).")
         for i, (v, w) in enumerate(zip(timing.route, timing.was)):
             lines.append(f"visit({e},{sa},{i},{s(v)}). was({e},{sa},{i},{w}).")
         on_route.update(timing.route)

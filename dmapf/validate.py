@@ -92,7 +92,35 @@ def validate(inst: Instance, res: Result, *, on_goal: str = "stay", horizon: str
     frozen = frozen_until(inst)
     for agent in inst.agents:
         problems.extend(f"agent {agent}: {p}" for p in _agent_problems(inst, res, agent, rules, frozen))
+    problems.extend(_deviation_problems(inst, res))
     problems.extend(_describe(c) for c in conflicts(res.plans))
+    return problems
+
+
+def _deviation_problems(inst: Instance, res: Result) -> List[str]:
+    """What ``delay/3`` and ``position/3`` say holds: the delayed agent stays where it
+    is at T through T+D (as far as its plan goes: an unreachable one may stop at
+    T), the displaced agent is at V at T; both are on the map then."""
+    problems = []
+    for agent, time, steps in inst.delays:
+        plan = res.plans.get(agent, {})
+        fact = f"delay({agent},{time},{steps})"
+        if time not in plan:
+            if agent not in res.unplaced:
+                problems.append(f"{fact}: agent {agent} is not on the map at t={time}")
+            continue
+        for t in range(time + 1, time + steps + 1):
+            if t in plan and plan[t] != plan[time]:
+                problems.append(f"{fact}: agent {agent} is at {plan[t]} at t={t}, not held at {plan[time]}")
+                break
+    for agent, vertex, time in inst.positions:
+        plan = res.plans.get(agent, {})
+        fact = f"position({agent},{vertex},{time})"
+        if time not in plan:
+            if agent not in res.unplaced:
+                problems.append(f"{fact}: agent {agent} is not on the map at t={time}")
+        elif plan[time] != vertex:
+            problems.append(f"{fact}: agent {agent} is at {plan[time]} at t={time}")
     return problems
 
 
@@ -103,6 +131,8 @@ def event_times(inst: Instance) -> Set[int]:
     times.update(inst.leaves.values())
     times.update(t for _v, t in inst.blocks)
     times.update(t for _a, _v, t in inst.retargets)
+    times.update(t for _a, t, _d in inst.delays)
+    times.update(t for _a, _v, t in inst.positions)
     return times
 
 
@@ -122,8 +152,13 @@ def frozen_until(inst: Instance) -> Dict[Agent, int]:
     events += list(inst.leaves.values())
     events += [t for _v, t in inst.blocks]
     events += [t for _a, _v, t in inst.retargets]
+    events += [t for _a, t, _d in inst.delays] + [t for _a, _v, t in inst.positions]
     first = min(events, default=0)
-    return {agent: first for agent in inst.paths}
+    frozen = {agent: first for agent in inst.paths}
+    for agent, _v, t in inst.positions:  # at T it is where the event says, not on its path
+        if agent in frozen:
+            frozen[agent] = min(frozen[agent], t - 1)
+    return frozen
 
 
 def check_frozen(before: Plan, after: Plan, upto: int) -> List[str]:

@@ -34,6 +34,7 @@
 %   fixed_move(E,U,V,T)    a fixed plan moves from U to V at step T, where a
 %                          retimed route moves from V to U
 %   blocked_since(E,V,TB)  no plan may be on V after TB
+%   hold_until(E,A,TD)     a delay holds A on route[0] through TD
 %   at/3, mv/4             from agent.lp
 % Internal:
 %   span(E,A,I,Early,Late) A can be on route[I] only within Early..Late
@@ -61,6 +62,7 @@
 #defined event_time/2. #defined visit/4. #defined route_end/4.
 #defined vanishes/2. #defined was/4. #defined new_slot/2. #defined stay/4.
 #defined fixed_move/4. #defined blocked_since/3. #defined at/3. #defined mv/4.
+#defined hold_until/3.
 #defined late/3.
 
 #external retiming(e).
@@ -73,6 +75,9 @@ span(e,A,I,T0+I,TE-L+I) :- visit(e,A,I,_), event_time(e,T0), route_end(e,A,L,TE)
 % the executed prefix: A stands on route[0] at T0
 &diff{ arr(e,A,0) - 0 } <= T0 :- retiming(e), visit(e,A,0,_), event_time(e,T0).
 &diff{ 0 - arr(e,A,0) } <= B  :- retiming(e), visit(e,A,0,_), event_time(e,T0), B = -T0.
+
+% a delay holds A on route[0] through TD: it arrives at route[1] after TD
+&diff{ 0 - arr(e,A,1) } <= B :- retiming(e), hold_until(e,A,TD), visit(e,A,1,_), B = -(TD+1).
 
 % at least one step per move (position L to L+1: the departure)
 &diff{ arr(e,A,I) - arr(e,A,I1) } <= -1 :- retiming(e), visit(e,A,I,_), I1 = I+1.

@@ -77,8 +77,10 @@ def instances(draw, events: bool = True, paths: bool = True) -> str:
     """Instance text: a small grid, 1-4 agents, optional paths and events.
 
     Most draws are valid; some are not (two agents on one start, an
-    unreachable goal, conflicting paths, an event after the makespan), and
-    those must be refused with :class:`InputError`.
+    unreachable goal, conflicting paths, an event after the makespan, a
+    delay beyond the horizon, a position that is not one step from where the
+    agent was or where another agent is), and those must be refused with
+    :class:`InputError`.
     """
     w, h = draw(st.integers(2, 5)), draw(st.integers(1, 4))
     cells = [(x, y) for y in range(h) for x in range(w)]
@@ -103,9 +105,18 @@ def instances(draw, events: bool = True, paths: bool = True) -> str:
         for a in draw(st.lists(st.sampled_from(joiners), max_size=2, unique=True)) if joiners else []:
             lines.append(f"join({a},{draw(st.integers(1, 4))}).")
         for _ in range(draw(st.integers(0, 3))):
-            kind = draw(st.sampled_from(["leave", "block", "retarget"]))
+            kind = draw(st.sampled_from(["leave", "block", "retarget", "delay", "position"]))
             t = draw(st.integers(0, makespan))
-            if kind == "leave":
+            if kind == "delay":
+                lines.append(f"delay({draw(st.integers(1, n))},{min(t, 4)},{draw(st.integers(1, 3))}).")
+            elif kind == "position":
+                # a step beside the agent's start at t=1 (often possible), or anywhere later
+                a = draw(st.integers(1, n))
+                (sx, sy), early = starts[a - 1], draw(st.booleans())
+                near = [c for c in free if abs(c[0] - sx) + abs(c[1] - sy) <= 1] if early else free
+                x, y = draw(st.sampled_from(near))
+                lines.append(f"position({a},({x},{y}),{1 if early else max(1, min(t, 5))}).")
+            elif kind == "leave":
                 lines.append(f"leave({draw(st.integers(1, n))},{t}).")
             elif kind == "block":
                 x, y = draw(st.sampled_from(free))
