@@ -162,7 +162,8 @@ def result(inst: Instance, state: State, rec: Record, vanish: bool, timing: Dict
             cells = {t: v for t, v in state.plan[a].items() if t >= inst.join_time(a)}
             plans[a] = cells
             moves += sum(1 for t in sorted(cells)[1:] if cells.get(t - 1, cells[t]) != cells[t])
-    entered = {a: min(plans[a]) for a in inst.joins if plans.get(a)}
+    entered = {a: min(cells) for a, cells in plans.items()
+               if cells and (a in inst.joins or min(cells) > inst.join_time(a))}
     metrics = dict(rec.metrics)
     metrics.update(timing)
     metrics["entry_wait"] = sum(t - inst.join_time(a) for a, t in entered.items())

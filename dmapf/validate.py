@@ -396,8 +396,8 @@ def _entry_problems(inst: Instance, res: Result, agent: Agent, plan: Plan) -> Li
     if agent not in res.entered:
         return []
     entry, join = res.entered[agent], inst.join_time(agent)
-    if agent not in inst.joins:
-        return [f"entered({agent},{entry}) is given, but it has no join/2 fact"]
+    if agent in inst.paths:
+        return [f"entered({agent},{entry}) is given, but it has an existing path from t=0"]
     if entry < join:
         return [f"entered({agent},{entry}) is before its join time t={join}"]
     if not plan:

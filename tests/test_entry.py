@@ -112,10 +112,12 @@ def test_validator_refuses_an_entry_before_the_join(tmp_path: Path) -> None:
     assert "agent 2: entered(2,0) is before its join time t=1" in problems
 
 
-def test_validator_refuses_entered_without_join_or_plan(tmp_path: Path) -> None:
+def test_validator_refuses_entered_without_a_plan(tmp_path: Path) -> None:
     res = hand_result(2, 2)
-    res.entered[Number(1)] = 0
-    assert "agent 1: entered(1,0) is given, but it has no join/2 fact" in validate(load_passing(tmp_path), res)
+    del res.plans[Number(2)]
+    res.unplaced = [Number(2)]
+    res.status = "unsolved"
+    assert validate(load_passing(tmp_path), res) == ["agent 2: entered(2,2) is given, but it has no plan"]
 
 
 def test_validator_checks_the_entry_wait_metric(tmp_path: Path) -> None:
