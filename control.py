@@ -626,7 +626,61 @@ class Deviations(Strategies):
                                    f"(held through t={since}) is tentative")
 
 
-class Method(Deviations):
+class Entries(Deviations):
+    """Joiners whose start is occupied (``--on-occupied``): when they enter."""
+
+    def postpone(self, t: int, new: List[Agent]) -> List[Agent]:
+        """Move each joiner's entry to the next time its start is free; those that can
+        still enter (the others are ``unplaced``)."""
+        later: List[Agent] = []
+        taken: Set[Tuple[Symbol, int]] = set()
+        for a in new:
+            entry = self.entry_after(a, self.state.entry.get(a, t), taken)
+            if entry is None:
+                self.state.entry.pop(a, None)
+                self.fail(a, t, f"t={t}: agent {a} cannot enter before its horizon ends")
+                continue
+            self.state.entry[a] = entry
+            taken.add((self.inst.start[a], entry))
+            later.append(a)
+        if later:
+            self.log.add("wait", t, f"t={t}: no plan; joiners {names(later)} enter later: "
+                                    + ", ".join(f"{a} at t={self.state.entry[a]}" for a in later))
+        return later
+
+    def entry_after(self, agent: Agent, after: int, taken: Set[Tuple[Symbol, int]]) -> Optional[int]:
+        """The first time after ``after`` at which the agent's start is free and its goal
+        still reachable in time, or ``None``."""
+        state, start = self.state, self.inst.start[agent]
+        entry = state.first_free(start, after + 1, state.end[agent], taken)
+        if entry is None or not state.reachable(agent, entry):
+            return None
+        return entry
+
+    def admit(self, t: int, joins: Iterable[Agent]) -> List[Agent]:
+        """The joiners of an event that can enter: at ``t``, or (``--on-occupied wait``)
+        at the first time their start is free; the others are ``unplaced``."""
+        state, new = self.state, []
+        taken: Set[Tuple[Symbol, int]] = set()
+        for a in sorted(joins):
+            start = self.inst.start[a]
+            entry: Optional[int] = t
+            if state.occupant(start, t) is not None or (start, t) in taken:
+                entry = self.entry_after(a, t, taken) if self.opts.on_occupied == "wait" else None
+            if entry is None:
+                why = "" if self.opts.on_occupied == "refuse" else " until its horizon ends"
+                self.fail(a, t, f"t={t}: agent {a} cannot join: its start {start} is occupied{why}")
+                continue
+            if entry > t:
+                state.entry[a] = entry
+                self.log.add("wait", t, f"t={t}: agent {a} waits at the entrance: its start {start} "
+                                        f"is occupied; it enters at t={entry}")
+            taken.add((start, entry))
+            new.append(a)
+        return new
+
+
+class Method(Entries):
     """One run of the method: the event loop over the strategies."""
 
     def event(self, t: int, new: List[Agent], forced: List[Agent], kept: Sequence[Agent] = ()) -> Tuple[str, int]:
@@ -678,56 +732,6 @@ class Method(Deviations):
         before = {a: c for a, c in self.journal.items() if a not in new and c is not None}
         before.update(self.deviated)  # a deviated agent's plan changed at the event, forced or not
         return "solved", self.record.note_changes(t, before, self.state.plan, self.state.goal)
-
-    def postpone(self, t: int, new: List[Agent]) -> List[Agent]:
-        """Move each joiner's entry to the next time its start is free; those that can
-        still enter (the others are ``unplaced``)."""
-        later: List[Agent] = []
-        taken: Set[Tuple[Symbol, int]] = set()
-        for a in new:
-            entry = self.entry_after(a, self.state.entry.get(a, t), taken)
-            if entry is None:
-                self.state.entry.pop(a, None)
-                self.fail(a, t, f"t={t}: agent {a} cannot enter before its horizon ends")
-                continue
-            self.state.entry[a] = entry
-            taken.add((self.inst.start[a], entry))
-            later.append(a)
-        if later:
-            self.log.add("wait", t, f"t={t}: no plan; joiners {names(later)} enter later: "
-                                    + ", ".join(f"{a} at t={self.state.entry[a]}" for a in later))
-        return later
-
-    def entry_after(self, agent: Agent, after: int, taken: Set[Tuple[Symbol, int]]) -> Optional[int]:
-        """The first time after ``after`` at which the agent's start is free and its goal
-        still reachable in time, or ``None``."""
-        state, start = self.state, self.inst.start[agent]
-        entry = state.first_free(start, after + 1, state.end[agent], taken)
-        if entry is None or not state.reachable(agent, entry):
-            return None
-        return entry
-
-    def admit(self, t: int, joins: Iterable[Agent]) -> List[Agent]:
-        """The joiners of an event that can enter: at ``t``, or (``--on-occupied wait``)
-        at the first time their start is free; the others are ``unplaced``."""
-        state, new = self.state, []
-        taken: Set[Tuple[Symbol, int]] = set()
-        for a in sorted(joins):
-            start = self.inst.start[a]
-            entry: Optional[int] = t
-            if state.occupant(start, t) is not None or (start, t) in taken:
-                entry = self.entry_after(a, t, taken) if self.opts.on_occupied == "wait" else None
-            if entry is None:
-                why = "" if self.opts.on_occupied == "refuse" else " until its horizon ends"
-                self.fail(a, t, f"t={t}: agent {a} cannot join: its start {start} is occupied{why}")
-                continue
-            if entry > t:
-                state.entry[a] = entry
-                self.log.add("wait", t, f"t={t}: agent {a} waits at the entrance: its start {start} "
-                                        f"is occupied; it enters at t={entry}")
-            taken.add((start, entry))
-            new.append(a)
-        return new
 
     def undo(self, t: int, new: List[Agent], forced: List[Agent], final: bool = False) -> None:
         """Undo an event that found no plan: the plans before it are kept.
