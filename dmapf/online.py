@@ -124,6 +124,7 @@ def online(method: "control.Method", stdin: Iterable[str], stdout: object) -> No
             continue
         text, lines = "".join(lines), []
         before = {a: dict(c) for a, c in method.state.plan.items()}
+        done = len(method.record.events)
         out: List[str] = []
         try:
             times = process_batch(method, text)
@@ -139,7 +140,10 @@ def online(method: "control.Method", stdin: Iterable[str], stdout: object) -> No
             out.append(f"error({String(str(err))}).")
             if number:
                 out.append(f"error_line({number},{String(bad.strip())}).")
-            out.append("state(unchanged).")
+            # a later event time of the batch is checked when it happens: the earlier ones stand
+            out.append("state(unchanged)." if len(method.record.events) == done else
+                       "state(changed).")
+            out.extend(f"event_result({t},{st},{ch},{ms})." for t, st, ch, ms in method.record.events[done:])
         except Stopped:
             out.append('error("stopped").')
         print("\n".join(out + [ONLINE_MARKER]), file=stdout, flush=True)

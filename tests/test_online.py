@@ -106,3 +106,13 @@ def test_a_waiting_joiner_in_json() -> None:
     assert reply["status"] == "solved" and reply["entered"]["2"] > 1
     assert reply["metrics"]["entry_wait"] == reply["entered"]["2"] - 1
     assert replay(text, [json.loads(out[0]), reply], [facts]) == []
+
+
+def test_facts_protocol_says_when_a_later_time_of_the_batch_failed() -> None:
+    # the join at t=3 is processed; the position at t=5 (not one step from agent 2) is refused then
+    lines = [JOIN2 + "\nposition(2,(0,0),5).\n", ONLINE_MARKER + "\n"]
+    _code, out = session(lines, fmt="facts")
+    answer = "\n".join(out).split(ONLINE_MARKER)[1].strip().splitlines()
+    assert answer[0].startswith('error("position(2,(0,0),5): (0,0) is not one step from')
+    assert answer[1:] == ['error_line(2,"position(2,(0,0),5).").', "state(changed).", answer[3]]
+    assert answer[3].startswith("event_result(3,solved,")
