@@ -33,7 +33,7 @@ from typing import Dict, List, Mapping, Sequence, Tuple, Union
 import clingo
 from clingo.symbol import Symbol, SymbolType
 
-from dmapf import app, control
+from dmapf import app, control, report
 from dmapf.events import of_batch
 from dmapf.grounding import Stopper
 from dmapf.instance import InputError, Instance, load_text, read_texts
@@ -278,9 +278,9 @@ class Stream:
         self.opts = options(**opts)
         self.inst = read_instance(instance, self.opts)
         self.stopper = Stopper(self.opts.time_limit)
-        log = EventLog(app.stderr if self.opts.trace else None)
+        log = EventLog(report.stderr if self.opts.trace else None)
         res, code, self.method = control.solve(self.inst, self.opts, self.stopper, log, clingo_args)
-        app.add_meta(res, self.inst, self.opts)
+        report.add_meta(res, self.inst, self.opts)
         #: the result of the first plan
         self.initial = Result.of(res, code)
         self.closed = code == EXIT_INTERRUPTED
@@ -320,6 +320,6 @@ class Stream:
     def result(self) -> Result:
         """The result of the whole stream so far (every plan, all events); exit code 1 once closed."""
         res = self.method.result()
-        app.add_meta(res, self.inst, self.opts)
+        report.add_meta(res, self.inst, self.opts)
         code = EXIT_INTERRUPTED if self.closed else EXIT_SOLVED if res.status == "solved" else EXIT_UNSAT
         return Result.of(res, code)

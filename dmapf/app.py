@@ -11,28 +11,19 @@ import math
 import os
 import signal
 import sys
-from typing import Callable, Dict, Iterable, List, Optional, Sequence, Tuple
+from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
 import clingo
 import clingo.application
-from clingo.symbol import String
 
 from . import __version__, checks, control
-from .events import of_batch
-from .grounding import Stopped, Stopper, clingo_options
-from .instance import EXIT_INVALID, InputError, Instance, from_symbols, load, load_text, read_texts
-from .options import CHOICES, EXIT_INTERRUPTED, EXIT_SOLVED, EXIT_UNSAT, STRATEGIES, Options
+from .grounding import Stopper
+from .instance import EXIT_INVALID, InputError, Instance, from_symbols, load, load_text
+from .online import online_session
+from .options import CHOICES, EXIT_INTERRUPTED, STRATEGIES, Options
 from .printer import Printer
-from .report import EventLog, summary
+from .report import EventLog, add_meta, stderr, summary
 from .result import Result, write as write_result
-
-ONLINE_MARKER = "---"
-
-
-def stderr(text: str) -> None:
-    """Progress and the trace go to stderr."""
-    print(text, file=sys.stderr, flush=True)
-
 
 def check(inst: Instance, opts: Options) -> Instance:
     """The semantic checks of an instance under the options (raises :class:`InputError`)."""
@@ -79,29 +70,6 @@ def execute(inst: Instance, opts: Options, stopper: Optional[Stopper] = None, lo
     return res, code, method
 
 
-#: clingo settings the method itself changes for its solve calls
-METHOD_SETS = ("solve.solve_limit", "solve.opt_mode")
-#: options that are not part of a run's provenance
-NOT_META = ("out", "trace", "snapshots")
-
-
-def add_meta(res: Result, inst: Instance, opts: Options, ctl: Optional[clingo.Control] = None) -> None:
-    """Provenance as clean terms: versions, every option (dmapf's and clingo's
-    changed ones), the seed and the instance hash."""
-    res.meta.update(version=__version__, clingo_version=clingo.__version__, strategy=opts.strategy,
-                    instance_sha256=inst.sha256)
-    for key, value in sorted(vars(opts).items()):
-        if key not in NOT_META:
-            res.meta[f"option({key})"] = "none" if value is None else str(value).lower() \
-                if isinstance(value, bool) else str(value)
-    if ctl is not None:
-        res.meta["seed"] = str(ctl.configuration.solver.seed)
-        for key, value in clingo_options(ctl).items():
-            if key in METHOD_SETS:
-                continue
-            res.meta[f"clingo({String(key)})"] = value
-
-
 def solve_text(text: str, opts: Options, args: Sequence[str] = (),
                log: Optional[EventLog] = None) -> Tuple[Result, int]:
     """Library entry: solve the instance given as facts text (no file I/O).
@@ -135,6 +103,9 @@ OPTIONS: List[Tuple[str, str, str]] = [
     ("batch", "<n>", "Agents per batch of --initial=batches"),
     ("soc-budget", "<n>", "Conflicts for the sum-of-costs phase (deterministic bound)"),
     ("expand-budget", "<n>", "Conflicts for the expansion step 3c"),
+    ("on-occupied", "<mode>", "A joiner whose start is occupied {wait: waits at the entrance until it is free|"
+     "refuse: is unplaced}"),
+    ("format", "<f>", "The --online protocol: {facts: fact batches ended by '---'|json: one JSON object per line}"),
 ]
 #: dmapf's flags: (name, help)
 FLAGS: List[Tuple[str, str]] = [
@@ -204,7 +175,8 @@ def options_from(values: Dict[str, str], flags: Dict[str, bool], limit: Optional
         batch=_count(get("batch", str(d.batch)), "batch", 1),
         soc_budget=_count(get("soc-budget", str(d.soc_budget)), "soc-budget", 1),
         expand_budget=_count(get("expand-budget", str(d.expand_budget)), "expand-budget", 1),
-        time_limit=limit)
+        on_occupied=_choice(get("on-occupied", d.on_occupied), "on-occupied"),
+        format=_choice(get("format", d.format), "format"), time_limit=limit)
 
 
 def refuse(ctl: clingo.Control) -> None:
@@ -323,7 +295,12 @@ class DmapfApp(clingo.application.Application):
         if opts.online:
             self.code = online_session(inst, opts, stopper, ctl, sys.stdin, sys.stdout)
             return
-        res, self.code, method = execute(inst, opts, stopper, ctl=ctl)
+        try:
+            res, self.code, method = execute(inst, opts, stopper, ctl=ctl)
+        except InputError as err:  # a delay or position that cannot happen where the plans are
+            stderr(f"dmapf: invalid input: {err}")
+            self.code = EXIT_INVALID
+            return
         if opts.out:
             write_result(opts.out, res)
         self.printer.stats = ctl.configuration.stats != "0"
@@ -346,57 +323,6 @@ def cli(argv: Optional[Sequence[str]] = None) -> None:
     if not app.started:  # --help, --version, or an option clingo refused (its exit 1)
         sys.exit(0 if code == 0 else EXIT_INVALID)
     sys.exit(app.code)
-
-
-# -- online mode --------------------------------------------------------------------
-
-def online_session(inst: Instance, opts: Options, stopper: Stopper, ctl: Optional[clingo.Control],
-                   stdin: Iterable[str], stdout: object) -> int:
-    """``--online``: plan the instance, print its plans, then answer batches; the exit code."""
-    log = EventLog(stderr if opts.trace else None)
-    method = control.Method(inst, opts, stopper, log, ctl=ctl)
-    method.run()
-    first = method.result()
-    print("\n".join(f"{sym}." for sym in first.symbols()
-                    if sym.name in ("plan", "event_result", "unplaced", "unreachable")))
-    print(ONLINE_MARKER, flush=True)
-    online(method, stdin, stdout)
-    res = method.result()
-    add_meta(res, inst, opts)
-    if opts.out:
-        write_result(opts.out, res)
-    return EXIT_SOLVED if res.status == "solved" else EXIT_UNSAT
-
-
-def online(method: "control.Method", stdin: Iterable[str], stdout: object) -> None:
-    """The ``--online`` protocol: fact batches on stdin, answers on stdout.
-
-    Each batch is event facts ended by a line ``---``; the answer is the
-    plans of the agents the batch changed or added, the batch's
-    ``event_result/4`` facts (or ``error("...")``), then ``---``.
-    """
-    lines: List[str] = []
-    for line in stdin:
-        if line.strip() != ONLINE_MARKER:
-            lines.append(line)
-            continue
-        text, lines = "".join(lines), []
-        before = {a: dict(c) for a, c in method.state.plan.items()}
-        out: List[str] = []
-        try:
-            symbols, _origin = read_texts([("batch", text)])
-            fresh, events = of_batch(symbols, method.inst, method.last_event())
-            times = method.batch(fresh, events)
-            for a in sorted(method.state.plan):
-                if method.state.plan[a] != before.get(a):
-                    cells = method.state.plan[a]
-                    out.extend(f"plan({a},{t},{cells[t]})." for t in sorted(cells))
-            out.extend(f"event_result({t},{st},{ch},{ms})." for t, st, ch, ms in method.record.events if t in times)
-        except (InputError, RuntimeError) as err:
-            out.append(f"error({String(str(err))}).")
-        except Stopped:
-            out.append('error("stopped").')
-        print("\n".join(out + [ONLINE_MARKER]), file=stdout, flush=True)
 
 
 # -- clingo main.lp ------------------------------------------------------------------

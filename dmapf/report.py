@@ -10,13 +10,18 @@ contract of the README.
 """
 from __future__ import annotations
 
+import sys
 import time
 from dataclasses import dataclass, field
 from typing import Callable, Dict, Iterable, List, Optional, Set, Tuple
 
-from clingo.symbol import Symbol
+import clingo
+from clingo.symbol import String, Symbol
 
+from . import __version__
+from .grounding import clingo_options
 from .instance import Instance
+from .options import Options
 from .result import Result
 from .state import Cells, State, arrival, route
 
@@ -162,15 +167,19 @@ def result(inst: Instance, state: State, rec: Record, vanish: bool, timing: Dict
             cells = {t: v for t, v in state.plan[a].items() if t >= inst.join_time(a)}
             plans[a] = cells
             moves += sum(1 for t in sorted(cells)[1:] if cells.get(t - 1, cells[t]) != cells[t])
+    entered = {a: min(cells) for a, cells in plans.items()
+               if cells and (a in inst.joins or min(cells) > inst.join_time(a))}
     metrics = dict(rec.metrics)
     metrics.update(timing)
+    metrics["entry_wait"] = sum(t - inst.join_time(a) for a, t in entered.items())
     metrics.update(_costs(inst, state, rec, vanish))
     metrics.update(agents=len(inst.agents), changed=len(rec.changed), moves=moves,
                    unplaced=len(rec.unplaced), rerouted=len(rec.rerouted),
                    delayed=len(rec.delayed - rec.rerouted), delay_total=rec.delay_total)
     metrics.setdefault("horizon", metrics["makespan"])
     return Result(plans=plans, status=rec.status, changed=set(rec.changed), metrics=metrics,
-                  unplaced=list(rec.unplaced), unreachable=list(rec.unreachable), events=list(rec.events))
+                  unplaced=list(rec.unplaced), unreachable=list(rec.unreachable), events=list(rec.events),
+                  entered=entered)
 
 
 def entries(cells: Cells) -> List[str]:
@@ -205,3 +214,31 @@ def summary(res: Result) -> str:
             f"makespan {m.get('makespan')}, soc {m.get('soc')} (lower bound {m.get('soc_lb')}), "
             f"|C| {m.get('conflict_set')}, |S| {m.get('subset')}, solve calls {m.get('solve_calls')}, "
             f"time {m.get('time_ms')} ms (ground {m.get('ground_ms')}, solve {m.get('solve_ms')})")
+
+
+def stderr(text: str) -> None:
+    """Progress and the trace go to stderr."""
+    print(text, file=sys.stderr, flush=True)
+
+
+#: clingo settings the method itself changes for its solve calls
+METHOD_SETS = ("solve.solve_limit", "solve.opt_mode")
+#: options that are not part of a run's provenance
+NOT_META = ("out", "trace", "snapshots")
+
+
+def add_meta(res: Result, inst: Instance, opts: Options, ctl: Optional[clingo.Control] = None) -> None:
+    """Provenance as clean terms: versions, every option (dmapf's and clingo's
+    changed ones), the seed and the instance hash."""
+    res.meta.update(version=__version__, clingo_version=clingo.__version__, strategy=opts.strategy,
+                    instance_sha256=inst.sha256)
+    for key, value in sorted(vars(opts).items()):
+        if key not in NOT_META:
+            res.meta[f"option({key})"] = "none" if value is None else str(value).lower() \
+                if isinstance(value, bool) else str(value)
+    if ctl is not None:
+        res.meta["seed"] = str(ctl.configuration.solver.seed)
+        for key, value in clingo_options(ctl).items():
+            if key in METHOD_SETS:
+                continue
+            res.meta[f"clingo({String(key)})"] = value

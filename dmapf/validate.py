@@ -16,6 +16,8 @@ contract* strictly:
 - ``status/1`` is ``solved``, ``unsolved`` or ``interrupted``; a solved
   result names no agent ``unplaced``/``unreachable`` and reports no event
   that was not solved; an unsolved one names at least one such agent;
+- a joiner's plan starts at its ``entered/2`` time (its join time if none), never
+  before its join time; before it the agent is off the map;
 - every agent of the instance is exactly one of: planned (its plan covers its
   presence interval and reaches its goal, whatever the status), ``unplaced``
   (no plan) or ``unreachable`` (a plan from its join time up to an event
@@ -48,7 +50,7 @@ SOLVED = "solved"
 STATUSES = ("solved", "unsolved", "interrupted")
 #: the predicates of the result contract, with their arities
 SIGNATURES: Dict[str, int] = {"plan": 3, "status": 1, "changed": 1, "unplaced": 1, "unreachable": 1,
-                              "event_result": 4, "metric": 2, "meta": 2}
+                              "entered": 2, "event_result": 4, "metric": 2, "meta": 2}
 NO_STATUS = "the result has no status/1 fact"
 #: the first word of every invalid-input line on stderr
 PROG = "dmapf-validate"
@@ -90,7 +92,35 @@ def validate(inst: Instance, res: Result, *, on_goal: str = "stay", horizon: str
     frozen = frozen_until(inst)
     for agent in inst.agents:
         problems.extend(f"agent {agent}: {p}" for p in _agent_problems(inst, res, agent, rules, frozen))
+    problems.extend(_deviation_problems(inst, res))
     problems.extend(_describe(c) for c in conflicts(res.plans))
+    return problems
+
+
+def _deviation_problems(inst: Instance, res: Result) -> List[str]:
+    """What ``delay/3`` and ``position/3`` say holds: the delayed agent stays where it
+    is at T through T+D (as far as its plan goes: an unreachable one may stop at
+    T), the displaced agent is at V at T; both are on the map then."""
+    problems = []
+    for agent, time, steps in inst.delays:
+        plan = res.plans.get(agent, {})
+        fact = f"delay({agent},{time},{steps})"
+        if time not in plan:
+            if agent not in res.unplaced:
+                problems.append(f"{fact}: agent {agent} is not on the map at t={time}")
+            continue
+        for t in range(time + 1, time + steps + 1):
+            if t in plan and plan[t] != plan[time]:
+                problems.append(f"{fact}: agent {agent} is at {plan[t]} at t={t}, not held at {plan[time]}")
+                break
+    for agent, vertex, time in inst.positions:
+        plan = res.plans.get(agent, {})
+        fact = f"position({agent},{vertex},{time})"
+        if time not in plan:
+            if agent not in res.unplaced:
+                problems.append(f"{fact}: agent {agent} is not on the map at t={time}")
+        elif plan[time] != vertex:
+            problems.append(f"{fact}: agent {agent} is at {plan[time]} at t={time}")
     return problems
 
 
@@ -101,6 +131,8 @@ def event_times(inst: Instance) -> Set[int]:
     times.update(inst.leaves.values())
     times.update(t for _v, t in inst.blocks)
     times.update(t for _a, _v, t in inst.retargets)
+    times.update(t for _a, t, _d in inst.delays)
+    times.update(t for _a, _v, t in inst.positions)
     return times
 
 
@@ -120,8 +152,13 @@ def frozen_until(inst: Instance) -> Dict[Agent, int]:
     events += list(inst.leaves.values())
     events += [t for _v, t in inst.blocks]
     events += [t for _a, _v, t in inst.retargets]
+    events += [t for _a, t, _d in inst.delays] + [t for _a, _v, t in inst.positions]
     first = min(events, default=0)
-    return {agent: first for agent in inst.paths}
+    frozen = {agent: first for agent in inst.paths}
+    for agent, _v, t in inst.positions:  # at T it is where the event says, not on its path
+        if agent in frozen:
+            frozen[agent] = min(frozen[agent], t - 1)
+    return frozen
 
 
 def check_frozen(before: Plan, after: Plan, upto: int) -> List[str]:
@@ -141,7 +178,7 @@ def _result_problems(inst: Instance, res: Result, rules: _Rules) -> List[str]:
     """The facts one by one, the status, agents the instance does not know, events, metrics."""
     problems = _fact_problems(res.facts) + _status_problems(res)
     known = set(inst.agents)
-    named = set(res.plans) | set(res.changed) | set(res.unplaced) | set(res.unreachable)
+    named = set(res.plans) | set(res.changed) | set(res.unplaced) | set(res.unreachable) | set(res.entered)
     problems.extend(f"agent {agent}: not an agent of the instance" for agent in sorted(named - known))
     return problems + _event_problems(inst, res) + _metric_problems(inst, res, rules)
 
@@ -166,7 +203,7 @@ def _is_meta_key(sym: Symbol) -> bool:
 def _shape_problem(fact: Symbol) -> Optional[str]:
     """Why a contract fact is malformed (an argument of the wrong type), or ``None``."""
     args = fact.arguments
-    if fact.name == "plan" and not _is_int(args[1]):
+    if fact.name in ("plan", "entered") and not _is_int(args[1]):
         return f"the time {args[1]} is not an integer"
     if fact.name == "status" and not _is_name(args[0]):
         return f"the status {args[0]} is not one of {', '.join(STATUSES)}"
@@ -191,6 +228,7 @@ def _shape_problem(fact: Symbol) -> Optional[str]:
 _UNIQUE: Dict[str, Tuple[Callable[[Sequence[Symbol]], object], Callable[[Sequence[Symbol]], str]]] = {
     "plan": (lambda a: (a[0], a[1]), lambda a: f"agent {a[0]} is on two vertices at t={a[1]}"),
     "status": (lambda a: (), lambda a: "a second status/1 fact"),
+    "entered": (lambda a: a[0], lambda a: f"a second entry time of agent {a[0]}"),
     "metric": (lambda a: a[0], lambda a: f"a second value of metric {a[0]}"),
     "meta": (lambda a: a[0], lambda a: f"a second value of meta {a[0]}"),
 }
@@ -260,7 +298,7 @@ def _metric_problems(inst: Instance, res: Result, rules: _Rules) -> List[str]:
     metrics = res.metrics
     problems = [f"metric({name},{value}): a negative value" for name, value in sorted(metrics.items()) if value < 0]
     counted = _counted_metrics(inst, res, rules)
-    for name in ("agents", "changed", "unplaced", "moves", "soc", "makespan"):
+    for name in ("agents", "changed", "unplaced", "moves", "soc", "makespan", "entry_wait"):
         if name in metrics and metrics[name] != counted[name]:
             problems.append(f"metric({name},{metrics[name]}): the result has {counted[name]}")
     if all(name in metrics for name in ("changed", "rerouted", "delayed")) \
@@ -288,8 +326,9 @@ def _counted_metrics(inst: Instance, res: Result, rules: _Rules) -> Dict[str, in
         if arrival is not None:
             soc += arrival - inst.join_time(agent)
             span = max(span, arrival)
+    wait = sum(t - inst.join_time(a) for a, t in res.entered.items() if a in inst.start)
     return {"agents": len(inst.agents), "changed": len(res.changed), "unplaced": len(set(res.unplaced)),
-            "moves": moves, "soc": soc, "makespan": span}
+            "moves": moves, "soc": soc, "makespan": span, "entry_wait": wait}
 
 
 def _last_arrival(plan: Plan, times: List[int], goals: GoalTimeline, on_goal: str) -> Optional[int]:
@@ -329,7 +368,7 @@ def _agent_problems(inst: Instance, res: Result, agent: Agent, rules: _Rules,
     if not plan:
         return problems + (["no plan, and not named unplaced/1 or unreachable/1"] if complete else [])
     goals = goal_timeline(inst, agent)
-    span = _span(inst, agent, plan, goals, rules)
+    span = _span(inst, agent, plan, goals, rules, res.entered.get(agent))
     problems += (_vertex_problems(inst, plan) + _step_problems(inst, plan) + _block_problems(inst, plan)
                  + _makespan_problems(plan, span) + _start_problems(inst, agent, plan, span))
     if complete:
@@ -357,7 +396,22 @@ def _naming_problems(inst: Instance, res: Result, agent: Agent, plan: Plan) -> L
         problems.append("unplaced but has a plan")
     if agent in res.changed and not plan and agent not in inst.paths:
         problems.append("changed/1 is given, but it has neither a plan nor an existing path")
-    return problems
+    return problems + _entry_problems(inst, res, agent, plan)
+
+
+def _entry_problems(inst: Instance, res: Result, agent: Agent, plan: Plan) -> List[str]:
+    """``entered(A,T)``: a joiner that waited at the entrance enters at T, no earlier than
+    its join time; before T it is not on the map (its plan starts at T)."""
+    if agent not in res.entered:
+        return []
+    entry, join = res.entered[agent], inst.join_time(agent)
+    if agent in inst.paths:
+        return [f"entered({agent},{entry}) is given, but it has an existing path from t=0"]
+    if entry < join:
+        return [f"entered({agent},{entry}) is before its join time t={join}"]
+    if not plan:
+        return [f"entered({agent},{entry}) is given, but it has no plan"]
+    return []
 
 
 def _unreachable_problems(inst: Instance, agent: Agent, plan: Plan, goals: GoalTimeline, span: _Span) -> List[str]:
@@ -382,9 +436,11 @@ def _unreachable_problems(inst: Instance, agent: Agent, plan: Plan, goals: GoalT
     return problems
 
 
-def _span(inst: Instance, agent: Agent, plan: Plan, goals: GoalTimeline, rules: _Rules) -> _Span:
-    """The agent's presence interval; under ``vanish`` it ends at the first arrival."""
-    join = inst.join_time(agent)
+def _span(inst: Instance, agent: Agent, plan: Plan, goals: GoalTimeline, rules: _Rules,
+          entry: Optional[int] = None) -> _Span:
+    """The agent's presence interval, from its entry (``entered/2``, else its join
+    time); under ``vanish`` it ends at the first arrival."""
+    join = inst.join_time(agent) if entry is None else max(entry, inst.join_time(agent))
     limit = horizon_end(inst, agent, rules.horizon)
     end = inst.leaves.get(agent, limit)
     if rules.on_goal == "vanish":
