@@ -950,6 +950,14 @@ class Method(Entries):
                 "solve_ms": self.spent["solve_ms"] + g.solve_ms,
                 "solve_calls": self.spent["solve_calls"] + g.solve_calls}
 
+    def stopped(self) -> None:
+        """A stop: keep every committed plan, name the agents left unplaced."""
+        rec = self.record
+        rec.status = "interrupted"
+        self.log.add("stop", -1, "stopped by the time limit or a signal")
+        rec.unplaced.extend(a for a in self.inst.agents
+                            if a not in self.state.plan and a not in rec.unplaced and a not in rec.unreachable)
+
     def statistics(self) -> Dict[str, Any]:
         """clasp's statistics summed over every solve call of the run (``--stats``)."""
         return add_up(self.spent_stats, self.parts.g.statistics())
@@ -967,13 +975,8 @@ def solve(inst: Instance, opts: Options, stopper: Stopper, log: EventLog,
     try:
         method.run()
     except Stopped:
-        method.record.status = "interrupted"
-        log.add("stop", -1, "stopped by the time limit or a signal")
+        method.stopped()
         code = EXIT_INTERRUPTED
-        # keep every plan that was committed; name the agents left unplaced
-        rec = method.record
-        rec.unplaced.extend(a for a in inst.agents
-                            if a not in method.state.plan and a not in rec.unplaced and a not in rec.unreachable)
     except Unsolvable:
         method.record.status = "unsolved"
     res = method.result()

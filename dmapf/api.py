@@ -37,7 +37,7 @@ from dmapf import app, control, report
 from dmapf.events import of_batch
 from dmapf.grounding import Stopper
 from dmapf.instance import InputError, Instance, load_text, read_texts
-from dmapf.options import CHOICES, EXIT_INTERRUPTED, EXIT_SOLVED, EXIT_UNSAT, Options
+from dmapf.options import CHOICES, EXIT_INTERRUPTED, MAX_COUNT, EXIT_SOLVED, EXIT_UNSAT, Options
 from dmapf.report import EventLog
 from dmapf.result import Result as Facts
 from dmapf.result import write as write_result
@@ -141,7 +141,8 @@ def _fits(value: object, default: object, name: str) -> bool:
         return isinstance(value, bool)
     if isinstance(default, str):
         return isinstance(value, str)
-    return isinstance(value, int) and not isinstance(value, bool) and value >= (1 if name == "batch" else 0)
+    return isinstance(value, int) and not isinstance(value, bool) \
+        and (1 if name == "batch" else 0) <= value <= MAX_COUNT
 
 
 def is_path(instance: object) -> bool:

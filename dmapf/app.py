@@ -17,10 +17,10 @@ import clingo
 import clingo.application
 
 from . import __version__, checks, control
-from .grounding import Stopper
+from .grounding import Stopped, Stopper
 from .instance import EXIT_INVALID, InputError, Instance, from_symbols, load, load_text
 from .online import online_session
-from .options import CHOICES, EXIT_INTERRUPTED, STRATEGIES, Options
+from .options import CHOICES, EXIT_INTERRUPTED, MAX_COUNT, STRATEGIES, Options
 from .printer import Printer
 from .report import EventLog, add_meta, stderr, summary
 from .result import Result, write as write_result
@@ -122,13 +122,13 @@ REFUSED_ARGS = ("--mode", "--text", "--pre", "--output", "--lemma-in")
 
 
 def _count(value: str, name: str, least: int) -> int:
-    """An integer option of at least ``least``."""
+    """An integer option from ``least`` to :data:`MAX_COUNT` (clasp's limits are 32-bit)."""
     try:
         number = int(value)
     except ValueError:
         raise InputError(f"--{name} must be an integer, not {value!r}") from None
-    if number < least:
-        raise InputError(f"--{name} must be at least {least}, not {number}")
+    if not least <= number <= MAX_COUNT:
+        raise InputError(f"--{name} must be from {least} to {MAX_COUNT}, not {number}")
     return number
 
 
@@ -231,6 +231,8 @@ def install_signals(stopper: Stopper) -> None:
     SIGINT or SIGTERM ends the process at once (a result file is never partial)."""
     def stop(_sig: int, _frame: object) -> None:
         stopper.flag = True
+        if stopper.idle:  # blocked reading the next online batch
+            raise Stopped()
 
     def again(sig: int, frame: object) -> None:
         if stopper.flag and sig != signal.SIGALRM:
@@ -363,4 +365,4 @@ def clingo_main_entry(prg: clingo.Control) -> None:
     prg.add("final", [], final)
     prg.ground([("final", [])])
     prg.solve()
-    print(summary(res), flush=True)
+    stderr(summary(res))  # stdout is clingo's (its --outf=2 JSON stays valid)

@@ -40,6 +40,8 @@ class Stopper:
         self.started = time.monotonic()
         self.deadline = None if time_limit is None else self.started + time_limit
         self.flag = False
+        #: waiting for input (online mode): a signal then ends the wait at once
+        self.idle = False
 
     def limit(self, time_limit: Optional[float]) -> None:
         """Set the time limit, counted from the start."""

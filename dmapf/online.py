@@ -11,7 +11,7 @@ refused changes nothing, and the answer says so.  The front end is
 from __future__ import annotations
 
 import json
-from typing import Dict, Iterable, List, Optional, Tuple
+from typing import Dict, Iterable, Iterator, List, Optional, Tuple
 
 import clingo
 from clingo.symbol import String, Symbol
@@ -21,7 +21,7 @@ from .events import Event, of_batch
 from .grounding import Stopped, Stopper
 from .instance import InputError, Instance, read_texts
 from .instance import EXIT_INVALID
-from .options import EXIT_SOLVED, EXIT_UNSAT, Options
+from .options import EXIT_INTERRUPTED, EXIT_SOLVED, EXIT_UNSAT, Options
 from .report import EventLog, add_meta, stderr
 from .state import Cells
 from .result import write as write_result
@@ -39,20 +39,28 @@ def online_session(inst: Instance, opts: Options, stopper: Stopper, ctl: Optiona
     except InputError as err:  # a delay or position of the instance that cannot happen
         stderr(f"dmapf: invalid input: {err}")
         return EXIT_INVALID
+    except Stopped:
+        pass  # the answers below say so; no batch is read
     first = method.result()
     if opts.format == "json":
         print(json.dumps(answer(method, 0, {}, first_totals(), sorted(t for t, *_ in method.record.events))),
               file=stdout, flush=True)
-        online_json(method, stdin, stdout)
+        if not stopper.requested():
+            online_json(method, stdin, stdout)
     else:
         print("\n".join(f"{sym}." for sym in first.symbols()
                         if sym.name in ("plan", "entered", "event_result", "unplaced", "unreachable")), file=stdout)
         print(ONLINE_MARKER, file=stdout, flush=True)
-        online(method, stdin, stdout)
+        if not stopper.requested():
+            online(method, stdin, stdout)
+    if stopper.requested():
+        method.stopped()
     res = method.result()
     add_meta(res, inst, opts)
     if opts.out:
         write_result(opts.out, res)
+    if res.status == "interrupted":
+        return EXIT_INTERRUPTED
     return EXIT_SOLVED if res.status == "solved" else EXIT_UNSAT
 
 
@@ -107,6 +115,21 @@ def line_of(text: str, err: Exception) -> Tuple[int, str]:
     return 0, ""
 
 
+def waiting(stdin: Iterable[str], stopper: Stopper) -> Iterator[str]:
+    """The lines of ``stdin``; a stop while waiting for one ends them (the
+    signal handler raises :class:`Stopped` only while :attr:`Stopper.idle`)."""
+    lines = iter(stdin)
+    while True:
+        stopper.idle = True
+        try:
+            line = next(lines)
+        except (StopIteration, Stopped):
+            return
+        finally:
+            stopper.idle = False
+        yield line
+
+
 def online(method: "control.Method", stdin: Iterable[str], stdout: object) -> None:
     """The facts protocol: fact batches on stdin, answers on stdout.
 
@@ -117,7 +140,7 @@ def online(method: "control.Method", stdin: Iterable[str], stdout: object) -> No
     line, if known) and ``state(unchanged)``.
     """
     lines: List[str] = []
-    for line in stdin:
+    for line in waiting(stdin, method.stopper):
         if line.strip() != ONLINE_MARKER:
             lines.append(line)
             continue
@@ -143,14 +166,17 @@ def online(method: "control.Method", stdin: Iterable[str], stdout: object) -> No
             out.append("state(unchanged)." if len(method.record.events) == done else
                        "state(changed).")
             out.extend(f"event_result({t},{st},{ch},{ms})." for t, st, ch, ms in method.record.events[done:])
-        except Stopped:
-            out.append('error("stopped").')
+        except Stopped:  # the stopped event was undone; earlier ones of the batch stand
+            out += ['error("stopped").', "state(unchanged)." if len(method.record.events) == done
+                    else "state(changed)."]
         print("\n".join(out + [ONLINE_MARKER]), file=stdout, flush=True)
+        if method.stopper.requested():
+            return
 
 
 def online_json(method: "control.Method", stdin: Iterable[str], stdout: object) -> None:
     """The JSON protocol: one object per line in, one per line out (README "Online mode")."""
-    for number, line in enumerate(stdin, 1):
+    for number, line in enumerate(waiting(stdin, method.stopper), 1):
         if not line.strip():
             continue
         before = {a: dict(c) for a, c in method.state.plan.items()}
@@ -168,10 +194,12 @@ def online_json(method: "control.Method", stdin: Iterable[str], stdout: object) 
         except (InputError, RuntimeError, ValueError) as err:
             reply = {"ok": False, "error": str(err), "line": number, "input": line.rstrip("\n"),
                      "state": "unchanged"}
-        except Stopped:
+        except Stopped:  # the stopped event was undone; earlier ones of the request stand
             reply = {"ok": False, "error": "stopped", "line": number, "input": line.rstrip("\n"),
-                     "state": "stopped"}
+                     "state": "unchanged" if totals(method) == counters else "changed"}
         print(json.dumps(reply), file=stdout, flush=True)
+        if method.stopper.requested():
+            return
 
 
 def answer(method: "control.Method", t: int, before: Dict[Symbol, Cells], counters: Dict[str, int],

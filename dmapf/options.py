@@ -22,6 +22,9 @@ FORMATS = ("facts", "json")
 CHOICES = {"strategy": STRATEGIES, "on_goal": ("stay", "vanish"), "horizon": ("absolute", "relative"),
            "quality": ("soc", "any"), "initial": INITIAL, "on_occupied": ON_OCCUPIED, "format": FORMATS}
 
+#: the largest count option (budgets, batch, bounds): clasp's solve limits are 32-bit
+MAX_COUNT = 2 ** 32 - 1
+
 #: exit codes (clingo's 10/20/30, plus 1 for a stop and 65 for invalid input)
 EXIT_SOLVED, EXIT_UNSAT, EXIT_OPTIMAL, EXIT_INTERRUPTED = 10, 20, 30, 1
 

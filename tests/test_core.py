@@ -84,7 +84,7 @@ def test_clingo_main_lp_plain_mapf(random_runs, random_inst) -> None:
     assert validate(random_inst, written) == []
     assert written.plans == printed.plans
     assert written.meta["strategy"] == "replan-all"
-    assert "status: solved" in proc.stdout  # the summary follows the model
+    assert "status: solved" in proc.stderr  # the summary goes to stderr: stdout is clingo's
 
 
 def test_dmapf_cli_plain_mapf(random_runs, random_inst) -> None:

@@ -87,3 +87,27 @@ def test_a_second_signal_ends_at_once_and_leaves_no_partial_file(tmp_path: Path)
     text = out.read_text()  # either the earlier file or a whole new result, never a part
     assert text == "% an earlier result\n" or read(str(out)).status == "interrupted"
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".dmapf-")]
+
+
+@pytest.mark.parametrize("fmt", ["facts", "json"])
+def test_a_signal_while_online_waits_for_a_batch_stops_cleanly(fmt: str, tmp_path: Path) -> None:
+    out = tmp_path / "r.lp"
+    figure2 = ROOT / "instances" / "figure2.lp"
+    proc = subprocess.Popen([DMAPF, str(figure2), "--online", "--format", fmt, "--out", str(out)], cwd=ROOT,
+                            stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    first = proc.stdout.readline()  # the instance's answer has begun: dmapf now reads batches
+    assert first.strip()
+    if fmt == "facts":
+        while proc.stdout.readline().strip() != "---":
+            pass
+    time.sleep(0.2)
+    proc.send_signal(signal.SIGTERM)
+    try:
+        _, err = proc.communicate(timeout=BOUND)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.communicate()
+        pytest.fail("a signal while waiting for a batch was not honoured")
+    assert proc.returncode == 1 and "Traceback" not in err, err
+    res = read(str(out))
+    assert res.status == "interrupted" and validate(load([str(figure2)]), res) == []
