@@ -35,7 +35,7 @@ from clingo.symbol import Number, Symbol
 
 from dmapf import retime as retiming
 from dmapf.conflicts import collisions
-from dmapf.events import Event, of_instance
+from dmapf.events import Event, cuts, of_instance
 from dmapf.grounding import Grounder, Outcome, Settings, Stopped, Stopper, add_up, settings
 from dmapf.instance import InputError, Instance
 from dmapf.options import EXIT_INTERRUPTED, EXIT_OPTIMAL, EXIT_SOLVED, EXIT_UNSAT, STRATEGIES, Options  # noqa: F401
@@ -76,6 +76,8 @@ class Base:
         self._ctl = ctl
         self.state = State(inst, opts.horizon, vanish=opts.on_goal == "vanish")
         self.record = Record()
+        #: the events not yet processed, by time (a stopped run cuts the plans they invalidate)
+        self.pending: Dict[int, Event] = {}
         self.spent = {"ground_ms": 0, "solve_ms": 0, "solve_calls": 0}
         #: clasp's statistics of the Controls a rebuild freed; their clingo settings
         self.spent_stats: Dict[str, Any] = {}
@@ -833,6 +835,7 @@ class Method(Entries):
         if status == "unsolved":
             self.record.status = "unsolved"
         self.record.event_done(t, status, changed, int((time.monotonic() - started) * 1000))
+        self.pending.pop(t, None)
         g = self.parts.g
         self.log.add("done", t, f"event t={t} done: {status}, {changed} changed; {len(self.parts.slots)} slots "
                                 f"and {len(self.parts.holds)} plan versions grounded so far, ground "
@@ -878,6 +881,7 @@ class Method(Entries):
         """Plan the instance: the initial team, then every event in time order."""
         inst, state = self.inst, self.state
         before, events = of_instance(inst, planned_first=not inst.paths)
+        self.pending = dict(events)
         if inst.paths:
             self.accept_paths(events[0])
         else:
@@ -903,6 +907,7 @@ class Method(Entries):
             inst.joins[a] = fresh.joins[a]
             self.state.add_agent(a)
         inst.agents.sort()
+        self.pending.update(events)
         for t in sorted(events):
             inst.leaves.update((a, t) for a in events[t].leaves)  # the cost ends there (report._costs)
             self.process(events[t])
@@ -951,10 +956,21 @@ class Method(Entries):
                 "solve_calls": self.spent["solve_calls"] + g.solve_calls}
 
     def stopped(self) -> None:
-        """A stop: keep every committed plan, name the agents left unplaced."""
-        rec = self.record
+        """A stop: keep every committed plan as far as the events not yet
+        processed allow (:func:`dmapf.events.cuts`: those agents are named
+        ``stopped``), and name the agents left unplaced."""
+        rec, plans = self.record, self.state.plan
         rec.status = "interrupted"
         self.log.add("stop", -1, "stopped by the time limit or a signal")
+        for t in sorted(self.pending):
+            for a, (end, named) in cuts(self.pending[t], plans).items():
+                if a in rec.unreachable:  # its plan ends at an earlier event already
+                    continue
+                plans[a] = {tt: v for tt, v in plans[a].items() if tt <= end}
+                if not plans[a]:
+                    del plans[a]
+                elif named and a not in rec.stopped:
+                    rec.stopped.append(a)
         rec.unplaced.extend(a for a in self.inst.agents
                             if a not in self.state.plan and a not in rec.unplaced and a not in rec.unreachable)
 

@@ -323,8 +323,14 @@ def cli(argv: Optional[Sequence[str]] = None) -> None:
         sys.exit(EXIT_INVALID)
     code = clingo.application.clingo_main(app, ["--outf=3", *args])
     if not app.started:  # --help, --version, or an option clingo refused (its exit 1)
-        sys.exit(0 if code == 0 else EXIT_INVALID)
-    sys.exit(app.code)
+        code = 0 if code == 0 else EXIT_INVALID
+    else:
+        code = app.code
+    # everything is printed and written: skip freeing the Controls (up to
+    # seconds on a large map), as clingo's --fast-exit does
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
 
 
 # -- clingo main.lp ------------------------------------------------------------------

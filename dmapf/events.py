@@ -169,3 +169,25 @@ def _deviation_problem(sym: Symbol, inst: Instance) -> str:
     if sym.name == "position" and sym.arguments[1] not in inst.adj:
         return f"{sym.arguments[1]} is not a vertex"
     return ""
+
+
+def cuts(ev: Event, plans: Dict[Agent, Dict[int, Vertex]]) -> Dict[Agent, Tuple[int, bool]]:
+    """What an event that was never processed (the run stopped) does to the
+    plans: the agents whose plans it would invalidate, the time their plans
+    must end, and whether the agent is then ``stopped`` (a leave just ends it).
+
+    A block of V at T cuts every plan on V after T; a leave, retarget, delay
+    or position of A at T cuts A's plan at T.
+    """
+    t = ev.time
+    out: Dict[Agent, Tuple[int, bool]] = {}
+    for v in ev.blocks:
+        out.update((a, (t, True)) for a, cells in plans.items()
+                   if any(c == v for tt, c in cells.items() if tt > t))
+    for a in [*(a for a, _ in ev.retargets), *(a for a, _ in ev.delays), *(a for a, _ in ev.positions)]:
+        if a in plans and max(plans[a]) >= t:
+            out[a] = (t, True)
+    for a in ev.leaves:
+        if a in plans and max(plans[a]) > t and a not in out:
+            out[a] = (t, False)
+    return out

@@ -175,7 +175,7 @@ class Grounder:
         self.ground_ms = 0
         self.solve_ms = 0
         self.solve_calls = 0
-        self.ground(graph_facts(inst), [("base", [])])
+        self.ground(graph_facts(inst), [("base", [])], check=False)  # a stop is seen by the run
 
     def statistics(self) -> Dict[str, Any]:
         """clasp's statistics of this Control summed over its solve calls, and
@@ -185,9 +185,10 @@ class Grounder:
         stats = self.ctl.statistics
         return {"accu": stats["accu"], "problem": stats["problem"]["lp"]}
 
-    def ground(self, facts: str, parts: List[Tuple[str, Sequence[Symbol]]]) -> int:
+    def ground(self, facts: str, parts: List[Tuple[str, Sequence[Symbol]]], check: bool = True) -> int:
         """Add ``facts`` as a fresh part and ground it with ``parts``; its number."""
-        self.stopper.check()
+        if check:
+            self.stopper.check()
         started = time.monotonic()
         number = self.nparts
         name = f"data_{number}"

@@ -81,6 +81,8 @@ class Record:
     delay_total: int = 0
     unplaced: List[Agent] = field(default_factory=list)
     unreachable: List[Agent] = field(default_factory=list)
+    #: a stopped run: agents whose plans end where an unprocessed event cut them
+    stopped: List[Agent] = field(default_factory=list)
     #: ``(time, status, changed, time_ms)`` per event time
     events: List[Tuple[int, str, int, int]] = field(default_factory=list)
     metrics: Dict[str, int] = field(default_factory=lambda: {
@@ -122,7 +124,7 @@ def _costs(inst: Instance, state: State, rec: Record, vanish: bool) -> Dict[str,
     for a in inst.agents:
         cells = {t: v for t, v in state.plan.get(a, {}).items() if t >= inst.join_time(a)}
         goal = state.goal.get(a)
-        if not cells or a in inst.leaves or a in rec.unreachable:
+        if not cells or a in inst.leaves or a in rec.unreachable or a in rec.stopped:
             continue
         times = sorted(cells)
         arr = times[-1] if vanish and cells[times[-1]] == goal else arrival(cells, goal)
@@ -178,7 +180,8 @@ def result(inst: Instance, state: State, rec: Record, vanish: bool, timing: Dict
                    delayed=len(rec.delayed - rec.rerouted), delay_total=rec.delay_total)
     metrics.setdefault("horizon", metrics["makespan"])
     return Result(plans=plans, status=rec.status, changed=set(rec.changed), metrics=metrics,
-                  unplaced=list(rec.unplaced), unreachable=list(rec.unreachable), events=list(rec.events),
+                  unplaced=list(rec.unplaced), unreachable=list(rec.unreachable), stopped=list(rec.stopped),
+                  events=list(rec.events),
                   entered=entered)
 
 
@@ -199,8 +202,8 @@ def entries(cells: Cells) -> List[str]:
 
 def table(res: Result) -> List[str]:
     """The time-indexed plan table: a row per agent, labels padded to one width."""
-    rows = [(f"agent {a}{' (changed)' if a in res.changed else ''}", " ".join(entries(res.plans[a])))
-            for a in sorted(res.plans)]
+    rows = [(f"agent {a}{' (changed)' if a in res.changed else ''}{' (stopped)' if a in res.stopped else ''}",
+             " ".join(entries(res.plans[a]))) for a in sorted(res.plans)]
     rows += [(f"agent {a}", "unplaced") for a in res.unplaced]
     rows += [(f"agent {a}", "goal unreachable") for a in res.unreachable]
     width = max((len(label) for label, _ in rows), default=0)

@@ -28,6 +28,8 @@ class Result:
     meta: Dict[str, str] = field(default_factory=dict)
     unplaced: List[Agent] = field(default_factory=list)
     unreachable: List[Agent] = field(default_factory=list)
+    #: a stopped run (``status(interrupted)``): plans cut where an unprocessed event invalidates them
+    stopped: List[Agent] = field(default_factory=list)
     #: ``(time, status, changed, time_ms)`` per event time
     events: List[Tuple[int, str, int, int]] = field(default_factory=list)
     #: the time each joiner entered the map (later than its join time if it
@@ -54,6 +56,8 @@ class Result:
             out.append(Function("unplaced", [agent]))
         for agent in sorted(self.unreachable):
             out.append(Function("unreachable", [agent]))
+        for agent in sorted(self.stopped):
+            out.append(Function("stopped", [agent]))
         for time, status, changed, ms in self.events:
             out.append(Function("event_result", [Number(time), Function(status), Number(changed), Number(ms)]))
         for name in sorted(self.metrics):
@@ -364,6 +368,8 @@ def _add_fact(res: Result, sym: Symbol, name: str, args: List[Symbol]) -> None:
         res.unplaced.append(args[0])
     elif name == "unreachable" and arity == 1:
         res.unreachable.append(args[0])
+    elif name == "stopped" and arity == 1:
+        res.stopped.append(args[0])
     elif name == "metric" and arity == 2 and _is_name(args[0]) and _is_int(args[1]):
         res.metrics.setdefault(args[0].name, args[1].number)
     elif name == "meta" and arity == 2 and args[0].type == SymbolType.Function \

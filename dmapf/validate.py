@@ -49,7 +49,7 @@ SOLVED = "solved"
 #: the values of ``status/1`` (and of an ``event_result/4`` status)
 STATUSES = ("solved", "unsolved", "interrupted")
 #: the predicates of the result contract, with their arities
-SIGNATURES: Dict[str, int] = {"plan": 3, "status": 1, "changed": 1, "unplaced": 1, "unreachable": 1,
+SIGNATURES: Dict[str, int] = {"plan": 3, "status": 1, "changed": 1, "unplaced": 1, "unreachable": 1, "stopped": 1,
                               "entered": 2, "event_result": 4, "metric": 2, "meta": 2}
 NO_STATUS = "the result has no status/1 fact"
 #: the first word of every invalid-input line on stderr
@@ -105,6 +105,8 @@ def _deviation_problems(inst: Instance, res: Result) -> List[str]:
     for agent, time, steps in inst.delays:
         plan = res.plans.get(agent, {})
         fact = f"delay({agent},{time},{steps})"
+        if agent in res.stopped and plan and time >= max(plan):
+            continue  # the run stopped before this event
         if time not in plan:
             if agent not in res.unplaced:
                 problems.append(f"{fact}: agent {agent} is not on the map at t={time}")
@@ -116,6 +118,8 @@ def _deviation_problems(inst: Instance, res: Result) -> List[str]:
     for agent, vertex, time in inst.positions:
         plan = res.plans.get(agent, {})
         fact = f"position({agent},{vertex},{time})"
+        if agent in res.stopped and plan and time >= max(plan):
+            continue  # the run stopped before this event
         if time not in plan:
             if agent not in res.unplaced:
                 problems.append(f"{fact}: agent {agent} is not on the map at t={time}")
@@ -178,7 +182,8 @@ def _result_problems(inst: Instance, res: Result, rules: _Rules) -> List[str]:
     """The facts one by one, the status, agents the instance does not know, events, metrics."""
     problems = _fact_problems(res.facts) + _status_problems(res)
     known = set(inst.agents)
-    named = set(res.plans) | set(res.changed) | set(res.unplaced) | set(res.unreachable) | set(res.entered)
+    named = (set(res.plans) | set(res.changed) | set(res.unplaced) | set(res.unreachable) | set(res.stopped)
+             | set(res.entered))
     problems.extend(f"agent {agent}: not an agent of the instance" for agent in sorted(named - known))
     return problems + _event_problems(inst, res) + _metric_problems(inst, res, rules)
 
@@ -320,7 +325,7 @@ def _counted_metrics(inst: Instance, res: Result, rules: _Rules) -> Dict[str, in
         plan = res.plans.get(agent, {})
         times = sorted(plan)
         moves += sum(1 for t in times[1:] if plan.get(t - 1, plan[t]) != plan[t])
-        if not times or agent in inst.leaves or agent in res.unreachable:
+        if not times or agent in inst.leaves or agent in res.unreachable or agent in res.stopped:
             continue
         arrival = _last_arrival(plan, times, goal_timeline(inst, agent), rules.on_goal)
         if arrival is not None:
@@ -364,7 +369,7 @@ def _agent_problems(inst: Instance, res: Result, agent: Agent, rules: _Rules,
     problems = _naming_problems(inst, res, agent, plan)
     if agent in res.unplaced:
         return problems
-    complete = agent not in res.unreachable
+    complete = agent not in res.unreachable and agent not in res.stopped
     if not plan:
         return problems + (["no plan, and not named unplaced/1 or unreachable/1"] if complete else [])
     goals = goal_timeline(inst, agent)
@@ -374,7 +379,8 @@ def _agent_problems(inst: Instance, res: Result, agent: Agent, rules: _Rules,
     if complete:
         problems += _coverage_problems(plan, span) + _goal_problems(inst, agent, plan, goals, span)
     else:
-        problems += _unreachable_problems(inst, agent, plan, goals, span)
+        problems += _unreachable_problems(inst, agent, plan, goals, span,
+                                          "stopped" if agent in res.stopped else "unreachable")
     if rules.check_prefix and agent in inst.paths:
         upto = min(frozen[agent], max(plan), span.limit)
         problems += check_frozen(inst.paths[agent], plan, upto)
@@ -392,6 +398,13 @@ def _naming_problems(inst: Instance, res: Result, agent: Agent, plan: Plan) -> L
             problems.append(f"{what}/1 is given, but the result has status(solved)")
     if unplaced and unreachable:
         problems.append("both unplaced/1 and unreachable/1 are given")
+    if agent in res.stopped:
+        if res.status != "interrupted":
+            problems.append(f"stopped/1 is given, but the result has status({res.status}), not status(interrupted)")
+        if unplaced or unreachable:
+            problems.append("stopped/1 with unplaced/1 or unreachable/1")
+        if not plan:
+            problems.append("stopped/1 is given, but it has no plan (it is unplaced)")
     if unplaced and plan:
         problems.append("unplaced but has a plan")
     if agent in res.changed and not plan and agent not in inst.paths:
@@ -414,25 +427,29 @@ def _entry_problems(inst: Instance, res: Result, agent: Agent, plan: Plan) -> Li
     return []
 
 
-def _unreachable_problems(inst: Instance, agent: Agent, plan: Plan, goals: GoalTimeline, span: _Span) -> List[str]:
-    """An unreachable agent's plan: from its join time, without gaps, up to an event time, never complete.
+def _unreachable_problems(inst: Instance, agent: Agent, plan: Plan, goals: GoalTimeline, span: _Span,
+                          what: str = "unreachable") -> List[str]:
+    """An unreachable (or stopped) agent's plan: from its join time, without gaps,
+    up to an event time.
 
-    It stops where it stood when its goal became unreachable, so it need not
-    reach its goal; a plan that covers the presence interval and meets the
-    goal is complete, and the agent is not unreachable.
+    It stops where it stood when its goal became unreachable (``stopped``:
+    where the run stopped before an event that would change it), so it need
+    not reach its goal; an unreachable plan that covers the presence interval
+    and meets the goal is complete, so the agent is not unreachable (a stopped
+    one may be: the event it was cut for says something else holds there).
     """
     last = max(plan)
     extra = [t for t in plan if t < span.join or t > span.end]
     missing = [t for t in range(span.join, min(last, span.end) + 1) if t not in plan]
     problems = ([f"extra {steps} outside its interval t={span.join}..{span.end}" for steps in _steps(extra)]
-                + [f"missing {steps} (an unreachable agent's plan has no gaps)" for steps in _steps(missing)])
+                + [f"missing {steps} ({'an' if what[0] in 'aeiou' else 'a'} {what} agent's plan has no gaps)" for steps in _steps(missing)])
     if problems:
         return problems
     if last not in event_times(inst):
-        problems.append(f"unreachable, but its plan ends at t={last}, which is no event time "
-                        f"(it stops where it stood when its goal became unreachable)")
-    if last == span.end and not _goal_problems(inst, agent, plan, goals, span):
-        problems.append(f"unreachable, but its plan covers t={span.join}..{span.end} and meets its goal")
+        problems.append(f"{what}, but its plan ends at t={last}, which is no event time "
+                        f"(it stops where it stood at an event)")
+    if what == "unreachable" and last == span.end and not _goal_problems(inst, agent, plan, goals, span):
+        problems.append(f"{what}, but its plan covers t={span.join}..{span.end} and meets its goal")
     return problems
 
 

@@ -22,8 +22,10 @@ import pytest
 from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
-from conftest import OPTIMAL, SOLVED, UNSAT, control, load_text, solve_and_validate
+from conftest import OPTIMAL, SOLVED, UNSAT, app, check_code, control, load_text, solve_and_validate, validate
+from dmapf.grounding import Stopper
 from dmapf.instance import InputError
+from dmapf.options import Options
 
 PHASES = [Phase.explicit, Phase.generate] + ([Phase.shrink] if os.environ.get("DMAPF_FUZZ_SHRINK") else [])
 SETTINGS = settings(max_examples=30, deadline=None, derandomize=True, database=None, phases=PHASES,
@@ -208,3 +210,38 @@ REPROS = {
 def test_known_repros(name: str) -> None:
     text, opts = REPROS[name]
     check_outcome(text, opts)
+
+
+class Tripping(Stopper):
+    """A stop after the ``trip``-th question "should the run stop?": every phase
+    (grounding, each solve call, each event) asks, so the draws reach them all."""
+
+    def __init__(self, trip: int) -> None:
+        super().__init__()
+        self.trip = trip
+
+    def requested(self) -> bool:
+        self.trip -= 1
+        return self.flag or self.trip < 0
+
+
+@SETTINGS
+@given(text=instances(), opts=options, trip=st.integers(0, 60))
+def test_a_stop_at_any_moment_leaves_a_valid_partial_result(text: str, opts: Dict, trip: int) -> None:
+    """issue 19, class 1: a stopped run's plans are kept as far as the events it
+    never processed allow; the agents those events cut are named stopped/1."""
+    try:
+        inst = app.check(load_text(text), Options(**opts))
+    except InputError:
+        return
+    try:
+        res, code = app.run(inst, Options(**opts), Tripping(trip))
+    except InputError:  # a delay or position that cannot happen where the plans are (exit 65)
+        return
+    problems = validate(load_text(text), res, on_goal=opts["on_goal"], horizon=opts["horizon"])
+    assert problems == [], "\n".join(problems) + "\n" + text
+    if code == 1:
+        assert res.status == "interrupted"
+    else:
+        assert not res.stopped
+        check_code(res, code)

@@ -106,3 +106,28 @@ def test_a_tiny_expansion_budget_is_not_a_proof(tmp_path: Path) -> None:
     assert proc.returncode == SOLVED, proc.stderr
     res = read(str(out))
     assert res.status == "solved" and validate(load_text(figure2.read_text()), res) == []
+
+
+# -- class 1: a stopped run never leaves an invalid result -----------------------------------------
+
+BLOCKED_AHEAD = ("grid(4,1). makespan(6). agent(1). start(1,(0,0)). goal(1,(3,0)). path(1,0,(0,0)). "
+                 "path(1,1,(0,0)). path(1,2,(0,0)). path(1,3,(1,0)). path(1,4,(2,0)). path(1,5,(3,0)). "
+                 "block((2,0),1).\n")
+
+
+def test_a_stop_before_an_event_cuts_the_plans_it_invalidates() -> None:
+    """The run stops before the block at t=1 is processed: the path through the
+    blocked cell is kept only up to t=1, and the agent is named stopped/1."""
+    from dmapf import app
+    from dmapf.grounding import Stopper
+    from dmapf.instance import load_text
+    from dmapf.options import Options
+    from dmapf.validate import validate
+    stopper = Stopper()
+    stopper.flag = True
+    res, code = app.run(app.check(load_text(BLOCKED_AHEAD), Options()), Options(), stopper)
+    assert code == 1 and res.status == "interrupted"
+    assert [a.number for a in res.stopped] == [1] and max(res.plans[res.stopped[0]]) == 1
+    assert validate(load_text(BLOCKED_AHEAD), res) == []
+    text = res.text()
+    assert "stopped(1)." in text and "status(interrupted)." in text

@@ -536,7 +536,7 @@ def test_unreachable_plan_ending_at_no_event_time(tmp_path: Path) -> None:
     res = result({1: plan(GOOD1), 2: plan(GOOD2[:3])}, status="unsolved", unreachable=[Number(2)])
     assert validate(inst, res) == [
         "agent 2: unreachable, but its plan ends at t=2, which is no event time "
-        "(it stops where it stood when its goal became unreachable)"]
+        "(it stops where it stood at an event)"]
 
 
 def test_unreachable_plan_with_a_gap(tmp_path: Path) -> None:
@@ -591,8 +591,8 @@ def test_changed_of_an_agent_without_plan_or_path(tmp_path: Path) -> None:
 
 
 def test_unknown_facts(tmp_path: Path) -> None:
-    contract = ("plan/3, status/1, changed/1, unplaced/1, unreachable/1, entered/2, event_result/4, metric/2, "
-                "meta/2")
+    contract = ("plan/3, status/1, changed/1, unplaced/1, unreachable/1, stopped/1, entered/2, event_result/4, "
+                "metric/2, meta/2")
     assert check_text(tmp_path, VALID + "foo(1). plan(1,2). status. metric(soc).\n") == [
         f"{fact}: not a fact of the result contract ({contract})"
         for fact in ("foo(1)", "plan(1,2)", "status", "metric(soc)")]
@@ -1135,3 +1135,31 @@ def test_hostile_edits_give_a_verdict_or_a_syntax_error(data: st.DataObject) -> 
         assert str(err).startswith("r.lp") and "\n" not in str(err)
         return
     assert isinstance(validate(base.inst, res, **base.opts), list)
+
+
+# -- stopped/1: the partial form of a stopped run ----------------------------------------------------
+
+STOP_INST = "grid(4,1). makespan(6). agent(1). start(1,(0,0)). goal(1,(3,0)). block((2,0),3).\n"
+
+
+@pytest.mark.parametrize("facts, problems", [
+    # cut at the block's time: valid under status(interrupted)
+    ("plan(1,0,(0,0)). plan(1,1,(1,0)). plan(1,2,(2,0)). plan(1,3,(2,0)). stopped(1). status(interrupted).", []),
+    ("plan(1,0,(0,0)). plan(1,1,(1,0)). plan(1,2,(2,0)). plan(1,3,(2,0)). stopped(1). status(solved).",
+     ["agent 1: stopped/1 is given, but the result has status(solved), not status(interrupted)"]),
+    ("plan(1,0,(0,0)). plan(1,1,(1,0)). plan(1,2,(2,0)). stopped(1). status(interrupted).",
+     ["agent 1: stopped, but its plan ends at t=2, which is no event time (it stops where it stood at an event)"]),
+    ("plan(1,0,(0,0)). plan(1,1,(1,0)). plan(1,3,(2,0)). stopped(1). status(interrupted).",
+     ["agent 1: missing step at t=2 (a stopped agent's plan has no gaps)"]),
+    ("stopped(1). unplaced(1). status(interrupted).",
+     ["agent 1: stopped/1 with unplaced/1 or unreachable/1",
+      "agent 1: stopped/1 is given, but it has no plan (it is unplaced)"]),
+    ("plan(1,0,(0,0)). plan(1,1,(1,0)). plan(1,2,(2,0)). plan(1,3,(2,0)). plan(1,4,(2,0)). stopped(1). "
+     "status(interrupted).", None),
+])
+def test_stopped_agents(tmp_path: Path, facts: str, problems) -> None:
+    found = validate(instance(tmp_path, STOP_INST), parse(facts + "\n"))
+    if problems is None:  # still on the blocked cell after the block: invalid
+        assert any("blocked vertex (2,0)" in p for p in found), found
+    else:
+        assert found == problems
