@@ -226,9 +226,10 @@ def printer_from(argv: List[str]) -> Tuple[List[str], Printer]:
 
 
 def install_signals(stopper: Stopper) -> None:
-    """SIGINT, SIGTERM and SIGALRM (clingo's ``--time-limit``) request a clean
-    stop: the running solve call is cancelled, the result written.  A second
-    SIGINT or SIGTERM ends the process at once (a result file is never partial)."""
+    """SIGINT, SIGTERM, SIGHUP and SIGALRM (clingo's ``--time-limit``) request a
+    clean stop: the running solve call is cancelled, the result written.  A
+    second signal other than SIGALRM ends the process at once (a result file is
+    never partial)."""
     def stop(_sig: int, _frame: object) -> None:
         stopper.flag = True
         if stopper.idle:  # blocked reading the next online batch
@@ -240,7 +241,7 @@ def install_signals(stopper: Stopper) -> None:
             os._exit(EXIT_INTERRUPTED)
         stop(sig, frame)
 
-    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGALRM):
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP, signal.SIGALRM):
         signal.signal(sig, again)
 
 
@@ -367,8 +368,29 @@ def clingo_main_entry(prg: clingo.Control) -> None:
     res, _code = run(inst, opts, stopper)
     if opts.out:
         write_result(opts.out, res)
-    final = "".join(f"{s}." for s in res.symbols() if s.name in ("plan", "status", "changed", "unplaced", "metric"))
-    prg.add("final", [], final)
+    prg.add("final", [], res.text())
     prg.ground([("final", [])])
     prg.solve()
+    closing_call(prg, res.status)
     stderr(summary(res))  # stdout is clingo's (its --outf=2 JSON stays valid)
+
+
+#: a program without a model that clasp cannot refute quickly (14 pigeons, 13 holes)
+NO_MODEL_SOON = ("dmapf_hole(1..13). dmapf_pigeon(1..14). 1 { dmapf_in(P,H): dmapf_hole(H) } 1 :- dmapf_pigeon(P). "
+                 ":- dmapf_in(P,H), dmapf_in(Q,H), P < Q.")
+
+
+def closing_call(prg: clingo.Control, status: str) -> None:
+    """clingo's exit code follows its last solve call: after the model with the
+    result, an unsolvable result ends with an unsatisfiable call (exit 20) and
+    a stopped one with an interrupted call (exit 1); a solved one ends there."""
+    if status == "unsolved":
+        prg.add("dmapf_unsolved", [], ":- status(unsolved).")
+        prg.ground([("dmapf_unsolved", [])])
+        prg.solve()
+    elif status == "interrupted":
+        prg.add("dmapf_interrupted", [], NO_MODEL_SOON)
+        prg.ground([("dmapf_interrupted", [])])
+        with prg.solve(async_=True) as handle:
+            handle.cancel()
+            handle.get()

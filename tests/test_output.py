@@ -128,3 +128,19 @@ def test_meta_records_versions_options_clingo_settings_and_seed(tmp_path: Path) 
     assert not [k for k in meta if "None" in meta[k] or "solve_limit" in k]
     facts = out.read_text()
     assert 'meta(option(slack),"none").' in facts
+
+
+def test_clingo_main_lp_exit_20_means_proven(tmp_path: Path) -> None:
+    """issue 19, class 5: an unsolvable instance under clingo main.lp exits 20,
+    and its JSON still holds the result (status(unsolved), the agents named)."""
+    inst = tmp_path / "swap.lp"
+    inst.write_text("grid(3,1). makespan(6). agent(1..2). start(1,(0,0)). goal(1,(2,0)). "
+                    "start(2,(2,0)). goal(2,(0,0)).\n")
+    proc = subprocess.run([str(BIN / "clingo"), "main.lp", str(inst), "--outf=2"], cwd=ROOT,
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 20, proc.stderr
+    doc = json.loads(proc.stdout)
+    assert doc["Result"] == "UNSATISFIABLE"
+    values = [w for call in doc["Call"] for w in call.get("Witnesses", [])][-1]["Value"]
+    res = from_symbols([parse_term(v) for v in values])
+    assert res.status == "unsolved" and validate(load([str(inst)]), res) == []

@@ -41,7 +41,7 @@ def test_a_signal_at_a_random_moment_stops_cleanly(strategy: str, tmp_path: Path
     rng = random.Random(f"stop-{strategy}")
     for attempt in range(2):
         out = tmp_path / f"r{attempt}.lp"
-        moment, sig = rng.uniform(0.0, 2.5), rng.choice([signal.SIGINT, signal.SIGTERM])
+        moment, sig = rng.uniform(0.0, 2.5), rng.choice([signal.SIGINT, signal.SIGTERM, signal.SIGHUP])
         proc = subprocess.Popen([DMAPF, str(CROWDED), "--strategy", strategy, "--out", str(out), "--trace"],
                                 cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         first = proc.stderr.readline()  # the method has started (Python's own start-up is not dmapf's)
@@ -101,7 +101,7 @@ def test_a_signal_while_online_waits_for_a_batch_stops_cleanly(fmt: str, tmp_pat
         while proc.stdout.readline().strip() != "---":
             pass
     time.sleep(0.2)
-    proc.send_signal(signal.SIGTERM)
+    proc.send_signal(signal.SIGHUP if fmt == "json" else signal.SIGTERM)
     try:
         _, err = proc.communicate(timeout=BOUND)
     except subprocess.TimeoutExpired:
@@ -111,3 +111,15 @@ def test_a_signal_while_online_waits_for_a_batch_stops_cleanly(fmt: str, tmp_pat
     assert proc.returncode == 1 and "Traceback" not in err, err
     res = read(str(out))
     assert res.status == "interrupted" and validate(load([str(figure2)]), res) == []
+
+
+def test_clingo_main_lp_stops_with_exit_1_and_a_valid_result(tmp_path: Path) -> None:
+    out = tmp_path / "r.lp"
+    proc = subprocess.Popen([str(ROOT / ".venv" / "bin" / "clingo"), "main.lp", str(CROWDED), "-c", f'out="{out}"',
+                             "-c", "trace=1"], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert proc.stderr.readline().startswith("[trace")
+    time.sleep(1.0)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=BOUND)
+    assert proc.returncode == 1 and "Traceback" not in err, err[-2000:]
+    check_interrupted(out)
