@@ -801,6 +801,9 @@ class Method(Entries):
                 state.goal[a] = v
                 forced.append(a)
         new = self.admit(t, ev.joins)
+        for a in [a for a in new if state.end[a] <= t]:  # it joins and leaves at once:
+            new.remove(a)                                 # it stands on its start for that step
+            self.commit(a, t, {t: self.inst.start[a]})
         for a in [a for a in forced if not state.reachable(a, t)]:
             forced.remove(a)
             state.truncate(a, t)

@@ -293,7 +293,7 @@ class Stream:
             raise RuntimeError("this dmapf.Stream was stopped or failed; start a new one")
         method = self.method
         symbols, _origin = read_texts([("batch", "\n".join(fact_lines(events)))])
-        fresh, batch = of_batch(symbols, method.inst, method.last_event())  # both raise before any change
+        fresh, batch = of_batch(symbols, method.inst, method.last_event(), method.opts.horizon)  # both raise before any change
         before = {a: dict(cells) for a, cells in method.state.plan.items()}
         failed = (len(method.record.unplaced), len(method.record.unreachable))
         if self.opts.time_limit is not None:

@@ -113,7 +113,8 @@ def of_instance(inst: Instance, planned_first: bool) -> Tuple[Event, Dict[int, E
     return before, events
 
 
-def of_batch(symbols: Sequence[Symbol], inst: Instance, last: int) -> Tuple[Instance, Dict[int, Event]]:
+def of_batch(symbols: Sequence[Symbol], inst: Instance, last: int,
+             horizon: str = "absolute") -> Tuple[Instance, Dict[int, Event]]:
     """An online batch: its new agents (as an instance) and its events by time.
 
     A batch may introduce agents (``agent/start/goal`` with ``join/2``) and
@@ -143,12 +144,19 @@ def of_batch(symbols: Sequence[Symbol], inst: Instance, last: int) -> Tuple[Inst
             raise InputError(f"{sym}: the time {when} is not an integer")
         if when.number < last:
             raise InputError(f"{sym}: time {when.number} is before the last event time {last}")
+        if horizon == "absolute" and inst.makespan is not None and when.number > inst.makespan:
+            raise InputError(f"{sym}: the time {when.number} is after the makespan {inst.makespan}")
         if sym.name in ("block", "retarget") and sym.arguments[-2] not in inst.adj:
             raise InputError(f"{sym}: {sym.arguments[-2]} is not a vertex")
         agent = sym.arguments[0] if sym.name != "block" else None
         if agent is not None and agent not in inst.start and agent not in fresh.start:
             raise InputError(f"{sym}: unknown agent {agent}")
         if sym.name == "join":
+            if agent in inst.start:
+                raise InputError(f"{sym}: agent {agent} exists already (an agent joins once)")
+            if agent in fresh.joins:
+                raise InputError(f"{sym}: a second join/2 of agent {agent} (it joins once, "
+                                 f"at t={fresh.joins[agent]})")
             fresh.joins[agent] = when.number
         problem = _deviation_problem(sym, inst)
         if problem:

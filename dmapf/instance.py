@@ -175,6 +175,18 @@ def xy(x: int, y: int) -> Symbol:
 
 # -- reading files ---------------------------------------------------------
 
+#: a string literal (kept, emptied), a block comment or a line comment (removed)
+_LEXEMES = re.compile(r'"(?:[^"\\\n]|\\.)*"|%\*.*?\*%|%[^\n]*', re.S)
+
+
+def without_comments(text: str) -> str:
+    """``text`` without comments and with every string emptied (newlines kept), so
+    that a ``%`` inside a string hides nothing and a ``#include`` is found."""
+    def blank(m: "re.Match[str]") -> str:
+        return '""' if m.group().startswith('"') else "\n" * m.group().count("\n")
+    return _LEXEMES.sub(blank, text)
+
+
 def _check_statements(texts: Sequence[Tuple[str, str]]) -> Tuple[Dict[Symbol, str], List[ast.AST]]:
     """Refuse everything that is not a fact; return each fact's ``file:line``
     and the parsed statements (each text is parsed once, here)."""
@@ -202,7 +214,7 @@ def _check_statements(texts: Sequence[Tuple[str, str]]) -> Tuple[Dict[Symbol, st
 
     for name, text in texts:
         # the parser would open included files itself: refuse them first
-        code = re.sub(r"%\*.*?\*%|%[^\n]*", "", text, flags=re.S)
+        code = without_comments(text)
         found = re.search(r"#include\b", code)
         if found:
             line = code.count("\n", 0, found.start()) + 1
@@ -257,7 +269,7 @@ def read_texts(texts: Sequence[Tuple[str, str]]) -> Tuple[List[Symbol], Dict[Sym
     """
     origin_lines, statements = _check_statements(texts)
     messages: List[str] = []
-    ctl = clingo.Control(["--warn=none"], logger=lambda _c, m: messages.append(m))
+    ctl = clingo.Control(["--warn=none", "--warn=operation-undefined"], logger=lambda _c, m: messages.append(m))
     try:
         with ast.ProgramBuilder(ctl) as builder:
             for stm in statements:
@@ -265,7 +277,22 @@ def read_texts(texts: Sequence[Tuple[str, str]]) -> Tuple[List[Symbol], Dict[Sym
         ctl.ground([("base", [])])
     except RuntimeError:
         raise InputError(f"cannot ground the facts: {' '.join(messages)[:200]}") from None
+    undefined = next((m for m in messages if "operation undefined" in m), None)
+    if undefined:  # gringo drops such a fact: name it instead of missing it later
+        raise InputError(_undefined(undefined, texts))
     return [atom.symbol for atom in ctl.symbolic_atoms], origin_lines
+
+
+def _undefined(message: str, texts: Sequence[Tuple[str, str]]) -> str:
+    """The message for a fact with an undefined arithmetic operation (``1/0``)."""
+    term = message.split("operation undefined:", 1)[-1].strip()
+    line = message.split(":", 2)[1]
+    for name, text in texts:
+        lines = text.splitlines()
+        if line.isdigit() and int(line) <= len(lines) and term.strip("()").replace(" ", "") in \
+                lines[int(line) - 1].replace(" ", ""):
+            return f"{name}:{line}: the arithmetic {term} is undefined (the fact would be dropped)"
+    return f"the arithmetic {term} is undefined (the fact would be dropped)"
 
 
 def read_facts(paths: Sequence[str]) -> Tuple[List[Symbol], str, Dict[Symbol, str]]:
@@ -378,11 +405,16 @@ def _event_fact(inst: Instance, fact: Symbol) -> None:
         inst.delays.append((args[0], _number(inst, args[1], fact), _number(inst, args[2], fact)))
         return
     when = _number(inst, args[-1], fact)
-    if name == "join":
-        inst.joins[args[0]] = when
-    elif name == "leave":
-        inst.leaves[args[0]] = when
-    elif name == "block":
+    if name in ("join", "leave"):
+        times = inst.joins if name == "join" else inst.leaves
+        if args[0] in times:
+            raise InputError(f"{fact}: a second {name}/2 of agent {args[0]} (it {name}s once, "
+                             f"at t={times[args[0]]}){_at(inst, fact)}")
+        times[args[0]] = when
+        return
+    if name == "retarget" and any(a == args[0] and t == when for a, _g, t in inst.retargets):
+        raise InputError(f"{fact}: a second retarget/3 of agent {args[0]} at t={when}{_at(inst, fact)}")
+    if name == "block":
         inst.blocks.append((args[0], when))
     elif name == "position":
         inst.positions.append((args[0], args[1], when))

@@ -86,7 +86,7 @@ def process_batch(method: "control.Method", text: str, at: Optional[int] = None)
     first change.
     """
     symbols, _origin = read_texts([("batch", text)])
-    fresh, events = of_batch(symbols, method.inst, method.last_event())
+    fresh, events = of_batch(symbols, method.inst, method.last_event(), method.opts.horizon)
     if at is not None:
         if at < method.last_event():
             raise InputError(f"time {at} is before the last event time {method.last_event()}")
@@ -172,6 +172,9 @@ def online(method: "control.Method", stdin: Iterable[str], stdout: object) -> No
         print("\n".join(out + [ONLINE_MARKER]), file=stdout, flush=True)
         if method.stopper.requested():
             return
+    if "".join(lines).strip():  # the input ended inside a batch: say so, change nothing
+        print("\n".join([f"error({String('the input ended inside a batch (no line ---): it was not processed')}).",
+                          "state(unchanged).", ONLINE_MARKER]), file=stdout, flush=True)
 
 
 def online_json(method: "control.Method", stdin: Iterable[str], stdout: object) -> None:

@@ -131,3 +131,61 @@ def test_a_stop_before_an_event_cuts_the_plans_it_invalidates() -> None:
     assert validate(load_text(BLOCKED_AHEAD), res) == []
     text = res.text()
     assert "stopped(1)." in text and "status(interrupted)." in text
+
+
+# -- classes 6 and 11: one check for files and batches; semantics and messages ----------------------
+
+@pytest.mark.parametrize("text, named", [
+    ('vertex("%"). #include "inc.lp".\n', "#include"),  # a % inside a string hides nothing
+    ("grid(3,3). makespan(6). agent(1..2). start(1,(0,0)). goal(1,(2,2)). start(2,(2,0)). goal(2,(0,2)). "
+     "join(2,1). join(2,2).\n", "join(2,2): a second join/2 of agent 2"),
+    ("grid(3,3). makespan(6). agent(1..2). start(1,(0,0)). goal(1,(2,2)). start(2,(2,0)). goal(2,(0,2)). "
+     "leave(2,3). leave(2,4).\n", "a second leave/2 of agent 2"),
+    ("grid(3,3). makespan(6). agent(1). start(1,(0,0)). goal(1,(2,2)). retarget(1,(1,1),2). "
+     "retarget(1,(2,1),2).\n", "a second retarget/3 of agent 1 at t=2"),
+    ("grid(3,3). makespan(1/0). agent(1). start(1,(0,0)). goal(1,(2,2)).\n", "the arithmetic (1/0) is undefined"),
+    ("grid(3,3). makespan(6). agent(1..2). start(1,(0,0)). goal(1,(2,2)). start(2,(2,0)). goal(2,(0,2)). "
+     "join(2,a).\n", "join(2,a): expected an integer"),
+])
+def test_bad_instances_are_named(tmp_path: Path, text: str, named: str) -> None:
+    (tmp_path / "inc.lp").write_text("grid(3,3). makespan(4). agent(9). start(9,(0,0)). goal(9,(2,2)).\n")
+    inst = tmp_path / "bad.lp"
+    inst.write_text(text)
+    proc = subprocess.run([str(BIN / "dmapf"), str(inst)], cwd=tmp_path, capture_output=True, text=True, timeout=60)
+    assert proc.returncode == INVALID and named in proc.stderr, proc.stderr
+    assert "Traceback" not in proc.stderr
+
+
+def test_joining_and_leaving_at_once_is_one_step_on_the_start(tmp_path: Path) -> None:
+    text = ("grid(3,3). makespan(6). agent(1..3). start(1,(0,0)). goal(1,(2,2)). start(2,(2,0)). goal(2,(0,2)). "
+            "start(3,(1,1)). goal(3,(1,2)). join(3,3). leave(3,3).\n")
+    from conftest import solve_and_validate
+    res, _code = solve_and_validate(text, expect="solved")
+    from clingo import Number
+    assert res.plans[Number(3)] == {3: load_text(text).start[Number(3)]}
+
+
+ONLINE = "grid(4,4). makespan(12). agent(1..2). start(1,(0,0)). goal(1,(3,3)). start(2,(3,0)). goal(2,(0,3)).\n"
+
+
+@pytest.mark.parametrize("batch, named", [
+    ("join(1,2).", "agent 1 exists already"),
+    ("agent(5). start(5,(1,1)). goal(5,(2,2)). join(5,2). join(5,3).", "a second join/2 of agent 5"),
+    ("agent(6). start(6,(1,1)). goal(6,(2,2)). join(6,40).", "after the makespan 12"),
+    ("block((9,9),3).", "is not a vertex"),
+    ("a :- b.", "only facts"),
+    ("#const x=1.", "only facts"),
+])
+def test_online_batches_get_the_instance_checks(tmp_path: Path, batch: str, named: str) -> None:
+    inst = tmp_path / "o.lp"
+    inst.write_text(ONLINE)
+    out = tmp_path / "r.lp"
+    stdin = batch + "\n---\nagent(7). start(7,(1,2)). goal(7,(2,1)). join(7,3).\n---\nleave(7,5).\n"
+    proc = subprocess.run([str(BIN / "dmapf"), str(inst), "--online", "--out", str(out)], input=stdin,
+                          capture_output=True, text=True, timeout=60)
+    answers = proc.stdout.split("---\n")
+    assert named in answers[1] and "state(unchanged)." in answers[1], answers[1]
+    assert "entered(7," in answers[2] and "event_result(3,solved" in answers[2]  # nothing left behind
+    assert "the input ended inside a batch" in answers[3] and "state(unchanged)." in answers[3]
+    res = read(str(out))
+    assert validate(load_text(ONLINE + "agent(7). start(7,(1,2)). goal(7,(2,1)). join(7,3).\n"), res) == []
