@@ -14,7 +14,8 @@ relative`` and, for each simulated step t,
    and a joiner enters when its plan starts;
 4. checks the executed step with the project's conflict definition
    (:func:`dmapf.conflicts.conflicts`) and that each agent moved along an
-   edge and its plan agrees with where it really is.
+   edge and its plan agrees with where it really is; each answer's plans,
+   as they then stand from its time on, are checked for conflicts too.
 
 At the end the executed history (plus the plans of the agents still moving)
 is checked as a result by :func:`dmapf.validate.validate` against the base
@@ -239,7 +240,11 @@ def shifted(plan: Plan, t: int) -> Plan:
 
 @dataclass
 class World:
-    """The executed positions, the plans as dmapf last sent them, and what became of each agent."""
+    """The executed positions, the plans as dmapf last sent them, and what became of each agent.
+
+    An agent whose plan ends away from its goal (``unreachable``) is taken off
+    the map there, as the result contract has it (its plan ends where it stood).
+    """
 
     goal: Dict[Agent, Vertex]
     plans: Dict[Agent, Plan] = field(default_factory=dict)
@@ -254,7 +259,7 @@ class World:
     unplaced: List[Agent] = field(default_factory=list)
     unreachable: List[Agent] = field(default_factory=list)
     refused: List[Agent] = field(default_factory=list)
-    #: collisions, jumps, plans that disagree with the world, refused batches
+    #: collisions, jumps, plans that disagree with the world, answers whose plans collide, refused batches
     problems: List[str] = field(default_factory=list)
 
     def apply(self, answer: Dict) -> None:
@@ -270,6 +275,11 @@ class World:
         self.entered.update({term(a): e for a, e in answer["entered"].items()})
         self.unplaced.extend(term(a) for a in answer["unplaced"])
         self.unreachable.extend(term(a) for a in answer["unreachable"])
+        if answer["plans"]:  # the plans as they now stand, before any of it is executed
+            ahead = {a: {tt: v for tt, v in plan.items() if tt >= t} for a, plan in self.plans.items()
+                     if plan and max(plan) >= t}
+            self.problems.extend(f"the plans of the answer at t={t} collide: {describe(c)}"
+                                 for c in conflicts(ahead, since=t))
 
     def here(self, t: int) -> Dict[Agent, Vertex]:
         """Where the agents on the map are at ``t``."""
@@ -355,6 +365,8 @@ class Stats:
     entry_wait: int = 0
     arrivals: int = 0
     sent: List[str] = field(default_factory=list)
+    #: per request: time, latency, arrivals, delays, changed agents, status, dmapf's own event time
+    log: List[Dict[str, object]] = field(default_factory=list)
 
 
 def exchange(planner: Planner, world: World, stats: Stats, t: int, arrivals: Sequence[Task],
@@ -379,6 +391,9 @@ def exchange(planner: Planner, world: World, stats: Stats, t: int, arrivals: Seq
     if changed - {a for a in delays if world.plans[a] == shifted(old[a], t)}:
         stats.delays_forced += len(delays)
     stats.entry_wait += int(answer["metrics"].get("entry_wait", 0))
+    stats.log.append({"time": t, "ms": round(ms, 1), "arrivals": len(arrivals), "delays": len(delays),
+                      "changed": len(changed), "status": answer["status"],
+                      "dmapf_ms": answer["metrics"].get("time_ms"), "solve_calls": answer["metrics"].get("solve_calls")})
     return set(delays)
 
 
@@ -426,6 +441,8 @@ class Summary:
     violations: List[str]
     exit_code: int
     wall_s: float
+    #: per request (see :class:`Stats`)
+    log: List[Dict[str, object]] = field(default_factory=list)
 
     @property
     def throughput(self) -> float:
@@ -481,7 +498,7 @@ def simulate(config: Config) -> Summary:
                    latency_ms=stats.latency_ms, replan_ms=stats.replan_ms,
                    entry_waits=sum(1 for a, e in world.entered.items() if e > full.join_time(a)),
                    entry_wait=stats.entry_wait, not_arrived=not_arrived(world), step_problems=world.problems,
-                   violations=violations, exit_code=code, wall_s=clock.perf_counter() - began)
+                   violations=violations, exit_code=code, wall_s=clock.perf_counter() - began, log=stats.log)
 
 
 def _latency(values: Sequence[float]) -> str:
@@ -489,6 +506,15 @@ def _latency(values: Sequence[float]) -> str:
     if not values:
         return "-"
     return f"median {statistics.median(values):.0f} ms, max {max(values):.0f} ms"
+
+
+def _slowest(log: Sequence[Dict[str, object]]) -> str:
+    """The slowest request: its time, latency and what it held."""
+    if not log:
+        return "-"
+    worst = max(log, key=lambda r: float(r["ms"]))  # type: ignore[arg-type]
+    return (f"t={worst['time']}: {float(worst['ms']):.0f} ms ({worst['arrivals']} arrivals, {worst['delays']} "
+            f"delays, {worst['changed']} changed, {worst['solve_calls']} solve calls)")
 
 
 def summary_lines(s: Summary, config: Config) -> List[str]:
@@ -505,6 +531,7 @@ def summary_lines(s: Summary, config: Config) -> List[str]:
         f"{s.delays_forced} forced a replan",
         f"requests          {s.requests}, latency {_latency(s.latency_ms)}",
         f"replans           {len(s.replan_ms)} (answers that changed plans), latency {_latency(s.replan_ms)}",
+        f"slowest request   {_slowest(s.log)}",
         f"entry waits       {s.entry_waits} agents waited, {s.entry_wait} steps in total",
         f"not arrived       {missing}" + (f": {reasons}" if reasons else ""),
         f"executed steps    {len(s.step_problems)} problems"
@@ -545,6 +572,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--drain", action="store_true",
                    help="after the steps, go on without arrivals until no agent is on the map")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    p.add_argument("--log", metavar="FILE", help="write one JSON line per request (time, latency, counts) to FILE")
     p.add_argument("--progress", type=int, default=20, help="a progress line every N steps (0: none)")
     return p
 
@@ -564,6 +592,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     except InputError as err:
         print(f"simulate: invalid input: {err}", file=sys.stderr)
         return EXIT_INVALID
+    if args.log:
+        with open(args.log, "w") as out:
+            out.writelines(json.dumps(record) + "\n" for record in result.log)
     if args.json:
         print(json.dumps(result.as_dict()))
     else:

@@ -131,3 +131,10 @@ def test_a_short_movingai_stream_with_delays_is_valid() -> None:
     assert summary.valid, summary.step_problems + summary.violations
     assert summary.joined == 10 and summary.delays > 0 and summary.exit_code == 10
     assert summary.arrived + sum(len(v) for v in summary.not_arrived.values()) == summary.joined
+
+
+def test_an_answer_whose_plans_collide_is_reported() -> None:
+    world = world_of({1: [(0, 0), (1, 0), (2, 0)]})
+    world.apply({"time": 0, "plans": {"2": {"from": 0, "path": ["(2,0)", "(1,0)", "(0,0)"]}},
+                 "entered": {}, "unplaced": [], "unreachable": []})
+    assert world.problems == ["the plans of the answer at t=0 collide: t=1: agents 1 and 2 collide at (1,0)"]
