@@ -353,6 +353,11 @@ def clingo_main_entry(prg: clingo.Control) -> None:
     strategy = str(const["strategy"]).replace("_", "-") if const["strategy"] is not None else "conflict"
     out = const["out"].string if const["out"] is not None and const["out"].type == clingo.SymbolType.String else ""
     opts = Options(strategy=strategy, out=out or None, trace=str(const["trace"]) == "1")
+    if strategy not in STRATEGIES:
+        stderr(f"dmapf: invalid input: -c strategy={const['strategy']}: not one of "
+               f"{', '.join(s.replace('-', '_') for s in STRATEGIES)}")
+        sys.stdout.flush()
+        os._exit(EXIT_INVALID)
     import hashlib
     text = "".join(f"{s}.\n" for s in symbols)
     try:

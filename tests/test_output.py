@@ -144,3 +144,9 @@ def test_clingo_main_lp_exit_20_means_proven(tmp_path: Path) -> None:
     values = [w for call in doc["Call"] for w in call.get("Witnesses", [])][-1]["Value"]
     res = from_symbols([parse_term(v) for v in values])
     assert res.status == "unsolved" and validate(load([str(inst)]), res) == []
+
+
+def test_clingo_main_lp_refuses_an_unknown_strategy() -> None:
+    proc = subprocess.run([str(BIN / "clingo"), "main.lp", str(FIGURE2), "-c", "strategy=foo"], cwd=ROOT,
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 65 and "-c strategy=foo" in proc.stderr
