@@ -27,7 +27,8 @@ from .result import Result, write as write_result
 
 def check(inst: Instance, opts: Options) -> Instance:
     """The semantic checks of an instance under the options (raises :class:`InputError`)."""
-    checks.check(inst, on_goal=opts.on_goal, horizon=opts.horizon, repair=opts.repair)
+    checks.check(inst, on_goal=opts.on_goal, horizon=opts.horizon, repair=opts.repair,
+                 on_occupied=opts.on_occupied)
     return inst
 
 

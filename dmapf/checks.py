@@ -88,7 +88,8 @@ def extend(path: Plan, until: int) -> Plan:
 
 # -- the checks -------------------------------------------------------------
 
-def check(inst: Instance, *, on_goal: str = "stay", horizon: str = "absolute", repair: bool = False) -> None:
+def check(inst: Instance, *, on_goal: str = "stay", horizon: str = "absolute", repair: bool = False,
+          on_occupied: str = "refuse") -> None:
     """Raise :class:`InputError` for the first stage of checks that fails.
 
     With ``repair``, existing paths that are valid on their own but conflict
@@ -97,7 +98,7 @@ def check(inst: Instance, *, on_goal: str = "stay", horizon: str = "absolute", r
     check_options(on_goal, horizon)
     stages: Sequence[Callable[[], List[str]]] = (
         lambda: _fact_problems(inst, horizon),
-        lambda: _placement_problems(inst, on_goal, horizon),
+        lambda: _placement_problems(inst, on_goal, horizon, on_occupied),
         lambda: _reachability_problems(inst, on_goal, horizon),
         lambda: _path_problems(inst),
     )
@@ -349,13 +350,17 @@ def _leave_problems(inst: Instance, agent: Agent, time: int, horizon: str) -> Li
 
 # -- stage 2: agents among each other ---------------------------------------
 
-def _placement_problems(inst: Instance, on_goal: str, horizon: str) -> List[str]:
-    """Two agents may not start, nor (under ``stay``) finish, on one vertex."""
+def _placement_problems(inst: Instance, on_goal: str, horizon: str, on_occupied: str = "refuse") -> List[str]:
+    """Two agents may not start, nor (under ``stay``) finish, on one vertex;
+    under ``--on-occupied wait`` joiners may share a start and time (they queue
+    at the entrance, as the online streams' simultaneous arrivals do)."""
     problems = []
     starts: Dict[Tuple[Vertex, int], List[Agent]] = defaultdict(list)
     for agent in inst.agents:
         starts[(inst.start[agent], inst.join_time(agent))].append(agent)
     for (vertex, time), agents in starts.items():
+        if on_occupied == "wait" and sum(1 for a in agents if a not in inst.joins) <= 1:
+            continue
         for agent in agents[1:]:
             problems.append(_problem(inst, Function("start", [agent, vertex]),
                                      f"agents {agents[0]} and {agent} both start at {vertex} at t={time}"))

@@ -627,7 +627,7 @@ def _load_instance(paths: Sequence[str], on_goal: str, horizon: str) -> Instance
             copies[copy] = path
         try:
             inst = load(names)
-            check(inst, on_goal=on_goal, horizon=horizon, repair=True)
+            check(inst, on_goal=on_goal, horizon=horizon, repair=True, on_occupied="wait")
         except InputError as err:
             text = str(err)
             for copy, path in copies.items():

@@ -14,7 +14,7 @@ import pytest
 from clingo.symbol import Number
 
 from conftest import ROOT, UNSAT, grid_text, solve_and_validate
-from dmapf.instance import load, xy
+from dmapf.instance import InputError, load, xy
 from dmapf.result import Result
 from dmapf.validate import validate
 
@@ -149,3 +149,17 @@ def test_room_32_32_4_every_joiner_enters(tmp_path: Path) -> None:
     joiners = [Number(a) for a in range(31, 36)]
     assert all(a in res.entered and res.entered[a] >= 10 for a in joiners)
     assert res.metrics["entry_wait"] == sum(res.entered[a] - 10 for a in joiners)
+
+
+QUEUE = ("grid(4,4). makespan(16). agent(1..3). start(1,(0,0)). goal(1,(3,3)). start(2,(3,0)). goal(2,(0,3)). "
+         "start(3,(3,0)). goal(3,(0,0)). join(2,2). join(3,2).\n")
+
+
+def test_joiners_sharing_a_start_and_time_queue_in_a_file_too() -> None:
+    """The online streams let two agents arrive on one cell at once: under
+    --on-occupied wait an instance file may say so too (the second waits)."""
+    res, _code = solve_and_validate(QUEUE, expect="solved")
+    entries = sorted(t for a, t in res.entered.items())
+    assert entries[0] == 2 and entries[1] > 2
+    with pytest.raises(InputError, match="both start at"):
+        solve_and_validate(QUEUE, on_occupied="refuse")
