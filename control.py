@@ -36,9 +36,9 @@ from clingo.symbol import Number, Symbol
 from dmapf import retime as retiming
 from dmapf.conflicts import collisions
 from dmapf.events import Event, cuts, of_instance
-from dmapf.grounding import Grounder, Outcome, Settings, Stopped, Stopper, add_up, settings
+from dmapf.grounding import Grounder, OutOfMemory, Outcome, Settings, Stopped, Stopper, add_up, settings
 from dmapf.instance import InputError, Instance
-from dmapf.options import EXIT_INTERRUPTED, EXIT_OPTIMAL, EXIT_SOLVED, EXIT_UNSAT, STRATEGIES, Options  # noqa: F401
+from dmapf.options import EXIT_INTERRUPTED, EXIT_MEMORY, EXIT_OPTIMAL, EXIT_SOLVED, EXIT_UNSAT, STRATEGIES, Options  # noqa: F401
 from dmapf.parts import Parts, ext
 from dmapf.report import EventLog, Record, names, result
 from dmapf.result import Result
@@ -993,13 +993,13 @@ def solve(inst: Instance, opts: Options, stopper: Stopper, log: EventLog,
     code = EXIT_SOLVED
     try:
         method.run()
-    except Stopped:
+    except Stopped as stop:  # a signal, the time limit, or clingo out of memory
         method.stopped()
-        code = EXIT_INTERRUPTED
+        code = EXIT_MEMORY if isinstance(stop, OutOfMemory) else EXIT_INTERRUPTED
     except Unsolvable:
         method.record.status = "unsolved"
     res = method.result()
-    if code != EXIT_INTERRUPTED:
+    if code not in (EXIT_INTERRUPTED, EXIT_MEMORY):
         if res.status == "solved":
             code = EXIT_OPTIMAL if method.record.all_proven else EXIT_SOLVED
         else:

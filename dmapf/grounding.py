@@ -33,6 +33,16 @@ class Stopped(Exception):
     """The time limit or a signal stopped the run."""
 
 
+class OutOfMemory(Stopped):
+    """clingo (or Python) ran out of memory: the run stops as for a signal (exit 33)."""
+
+
+def out_of_memory(err: BaseException) -> bool:
+    """Whether an error is clingo (or Python) running out of memory."""
+    return isinstance(err, MemoryError) or any(
+        text in str(err) for text in ("bad_alloc", "Resource temporarily unavailable", "out of memory"))
+
+
 class Stopper:
     """A time limit and a stop flag (set by a signal handler), checked everywhere."""
 
@@ -193,8 +203,13 @@ class Grounder:
         number = self.nparts
         name = f"data_{number}"
         self.nparts += 1
-        self.ctl.add(name, [], facts)
-        self.ctl.ground([(name, [])] + list(parts))
+        try:
+            self.ctl.add(name, [], facts)
+            self.ctl.ground([(name, [])] + list(parts))
+        except (MemoryError, RuntimeError) as err:
+            if out_of_memory(err):
+                raise OutOfMemory(str(err)) from None
+            raise
         if self.theory is not None:
             self.theory.prepare(self.ctl)
         self.ground_ms += int((time.monotonic() - started) * 1000)
@@ -252,10 +267,12 @@ class Grounder:
                         handle.cancel()
                         break
                 res = handle.get()
-        except RuntimeError as err:  # clingo's own signal handler interrupted the call
+        except (MemoryError, RuntimeError) as err:
+            if out_of_memory(err):
+                raise OutOfMemory(str(err)) from None
             if "stopped by signal" not in str(err):
                 raise
-            self.stopper.flag = True
+            self.stopper.flag = True  # clingo's own signal handler interrupted the call
             raise Stopped() from None
         self.solve_ms += int((time.monotonic() - started) * 1000)
         if res.interrupted and self.stopper.requested():

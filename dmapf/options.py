@@ -27,6 +27,8 @@ MAX_COUNT = 2 ** 32 - 1
 
 #: exit codes (clingo's 10/20/30, plus 1 for a stop and 65 for invalid input)
 EXIT_SOLVED, EXIT_UNSAT, EXIT_OPTIMAL, EXIT_INTERRUPTED = 10, 20, 30, 1
+#: out of memory (clasp's code): the result is written as for a stop, ``status(interrupted)``
+EXIT_MEMORY = 33
 
 
 @dataclass

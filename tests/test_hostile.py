@@ -189,3 +189,26 @@ def test_online_batches_get_the_instance_checks(tmp_path: Path, batch: str, name
     assert "the input ended inside a batch" in answers[3] and "state(unchanged)." in answers[3]
     res = read(str(out))
     assert validate(load_text(ONLINE + "agent(7). start(7,(1,2)). goal(7,(2,1)). join(7,3).\n"), res) == []
+
+
+def test_out_of_memory_stops_like_a_signal_with_exit_33(monkeypatch) -> None:
+    """clingo's allocation failure (a RuntimeError) mid-event: the event is
+    undone, the result is the partial form of a stop, and the code is clasp's 33."""
+    import clingo
+    from dmapf import app
+    from dmapf.options import Options
+    from dmapf.validate import validate
+    calls = {"n": 0}
+    real = clingo.Control.solve
+
+    def failing(self, *args, **kwargs):
+        calls["n"] += 1
+        if calls["n"] == 3:
+            raise RuntimeError("std::bad_alloc")
+        return real(self, *args, **kwargs)
+
+    monkeypatch.setattr(clingo.Control, "solve", failing)
+    text = (ROOT / "instances" / "figure2.lp").read_text()
+    res, code = app.solve_text(text, Options())
+    assert code == 33 and res.status == "interrupted"
+    assert validate(load_text(text), res) == []
