@@ -20,7 +20,7 @@ from . import __version__, checks, control
 from .grounding import Stopped, Stopper
 from .instance import EXIT_INVALID, InputError, Instance, from_symbols, load, load_text
 from .online import online_session
-from .options import CHOICES, EXIT_INTERRUPTED, MAX_COUNT, STRATEGIES, Options
+from .options import CHOICES, EXIT_INTERRUPTED, EXIT_OPTIMAL, MAX_COUNT, STRATEGIES, Options
 from .printer import Printer
 from .report import EventLog, add_meta, stderr, summary
 from .result import Result, write as write_result
@@ -308,7 +308,7 @@ class DmapfApp(clingo.application.Application):
         if opts.out:
             write_result(opts.out, res)
         self.printer.stats = ctl.configuration.stats != "0"
-        self.printer.final(res, files, method.statistics())
+        self.printer.final(res, files, method.statistics(), proven=self.code == EXIT_OPTIMAL)
 
 
 def cli(argv: Optional[Sequence[str]] = None) -> None:

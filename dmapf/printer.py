@@ -50,9 +50,11 @@ class Printer:
     def __init__(self, outf: int = 0, quiet: bool = False, stats: bool = False,
                  out: TextIO = sys.stdout, err: TextIO = sys.stderr) -> None:
         self.outf, self.quiet, self.stats, self.out, self.err = outf, quiet, stats, out, err
+        self.word = "UNKNOWN"
 
-    def final(self, res: Result, files: Sequence[str], stats: Dict[str, Any]) -> None:
-        """Print the result of a run on ``files``."""
+    def final(self, res: Result, files: Sequence[str], stats: Dict[str, Any], proven: bool = False) -> None:
+        """Print the result of a run on ``files`` (``proven``: exit 30, every optimisation proven)."""
+        self.word = "OPTIMUM FOUND" if proven and res.status == "solved" else RESULT.get(res.status, "UNKNOWN")
         if self.outf == 2:
             print(json.dumps(self.document(res, files, stats), indent=2), file=self.out, flush=True)
             print(summary(res), file=self.err, flush=True)
@@ -72,7 +74,7 @@ class Printer:
                  "Solving..."]
         if not self.quiet:
             lines += ["Answer: 1"] + table(res)
-        lines += [summary(res), RESULT.get(res.status, "UNKNOWN"), "",
+        lines += [summary(res), self.word, "",
                   f"Models       : {1 if res.plans else 0}",
                   f"Calls        : {m.get('solve_calls', 0)}",
                   f"Time         : {_seconds(m.get('time_ms')):.3f}s (Grounding: {_seconds(m.get('ground_ms')):.3f}s"
@@ -87,7 +89,7 @@ class Printer:
         witness: Dict[str, Any] = {} if self.quiet else {"Value": [str(s) for s in res.symbols()]}
         doc: Dict[str, Any] = {
             "Solver": self.header(), "Input": list(files), "Call": [{"Witnesses": [witness]}],
-            "Result": RESULT.get(res.status, "UNKNOWN"),
+            "Result": self.word,
             "Models": {"Number": 1 if res.plans else 0, "More": "no"},
             "Calls": m.get("solve_calls", 0),
             "Time": {"Total": _seconds(m.get("time_ms")), "Grounding": _seconds(m.get("ground_ms")),

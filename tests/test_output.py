@@ -40,7 +40,8 @@ def test_json_output_is_valid_and_its_witness_is_the_result(tmp_path: Path) -> N
     proc = dmapf("--outf=2", "--out", str(out))
     assert proc.returncode in (10, 30), proc.stderr
     doc = json.loads(proc.stdout)  # nothing else on stdout
-    assert doc["Result"] == "SATISFIABLE" and doc["Models"]["Number"] == 1
+    assert doc["Result"] == ("OPTIMUM FOUND" if proc.returncode == 30 else "SATISFIABLE")
+    assert doc["Models"]["Number"] == 1
     values = doc["Call"][-1]["Witnesses"][-1]["Value"]
     valid_witness(values)
     assert sorted(values) == sorted(str(s) for s in read(str(out)).symbols())
@@ -68,7 +69,7 @@ def test_text_output_is_a_time_indexed_table_and_q_silences_it() -> None:
     quiet = dmapf("-q")
     assert quiet.returncode == proc.returncode
     assert not [line for line in quiet.stdout.splitlines() if line.startswith("agent ")]
-    assert "SATISFIABLE" in quiet.stdout
+    assert "OPTIMUM FOUND" in quiet.stdout if quiet.returncode == 30 else "SATISFIABLE" in quiet.stdout
     none = dmapf("--outf=3")
     assert none.stdout == "" and "status: solved" in none.stderr
 
