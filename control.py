@@ -151,20 +151,26 @@ class Base:
         return best
 
     def solve_soft(self, slots: Dict[Agent, int], agents: List[Agent], nc: List[Agent],
-                   kept: Sequence[Agent] = ()) -> Outcome:
+                   kept: Sequence[Agent] = (), prefer: Sequence[Agent] = ()) -> Outcome:
         """Replan ``agents`` with collisions against ``nc`` as weak constraints
         (``kept`` slots follow their current plans: a delayed or displaced agent's
         forced plan, whose collisions count the same way).
+
+        The agents of ``prefer`` (existing agents of C, ``--keep current``) may
+        keep the plan they had when the event began: their ``replan`` is left
+        to the solver and costs 1 at the level below the collisions (``penalize``).
 
         The optimisation of step 3c, also the retime tier's tentative plans;
         bounded by ``--expand-budget`` conflicts.  If the budget runs out
         before any plan is found, one call without the bound decides: a
         budget never turns into a claim of unsolvability.
         """
-        self.parts.activate(slots, nc)
+        self.parts.activate(slots, nc, origin=bool(prefer))
         soft = ext("soft")
-        self.parts.g.set(soft, True)
-        assume = self.replanning(slots, agents, kept)
+        switches = [soft] + [ext("penalize", slots[a]) for a in prefer]
+        for sym in switches:
+            self.parts.g.set(sym, True)
+        assume = self.replanning(slots, [a for a in agents if a not in prefer], kept)
         try:
             best = self.solve(assume, optimize=True, budget=self.opts.expand_budget)
             if best.sat is None:
@@ -172,7 +178,8 @@ class Base:
                 best = self.solve(assume)
             return best
         finally:
-            self.parts.g.set(soft, False)
+            for sym in switches:
+                self.parts.g.set(sym, False)
 
 
 
@@ -221,7 +228,8 @@ class Steps(Base):
         """
         while True:
             slots = self.slots_for(conflict, t)
-            best = self.solve_soft(slots, [a for a in conflict if a not in kept], nc, kept)
+            best = self.solve_soft(slots, [a for a in conflict if a not in kept], nc, kept,
+                                   self.preferred(conflict, kept))
             if best.sat:
                 break
             if kept:  # a forced plan that cannot be kept at all (it misses its goal): replan it
@@ -231,6 +239,7 @@ class Steps(Base):
         self.record.all_proven = self.record.all_proven and best.proven
         self.record.metrics["expansions"] += 1
         plans = self.parts.extract(best, slots)
+        replanned = {sym.arguments[0].number for sym in best.atoms if sym.name == "replan"}
         collided, hit = self.parts.hits(best, slots)
         free = [a for a in conflict if a not in collided]
         self.log.add("expand", t, f"step 3c: replan C={names(conflict)} against NC: "
@@ -238,12 +247,20 @@ class Steps(Base):
                                   f"join C; collision-free {names(free)} move to NC",
                      conflict=tuple(conflict), nc=len(nc), sat=True, subset=tuple(sorted(hit)))
         for a in conflict:
-            self.commit(a, t, plans[a], fixed=a not in collided, replanned=a not in kept)
+            self.commit(a, t, plans[a], fixed=a not in collided, replanned=slots[a] in replanned)
         if not hit:
             return [], True
         conflict = sorted(collided) + sorted(a for a in hit if a not in collided)
         self.record.bump("conflict_set", len(conflict))
         return conflict, False
+
+    def preferred(self, conflict: List[Agent], kept: Sequence[Agent]) -> List[Agent]:
+        """The agents of C whose plan before the event step 3c prefers (``--keep
+        current``): every existing one, except those with forced plans (``kept``)."""
+        if self.opts.keep != "current":
+            return []
+        return [a for a in conflict if a not in kept and a in self.parts.version
+                and self.journal.get(a, self.state.plan.get(a)) is not None]
 
     def subset(self, t: int, conflict: List[Agent], nc: List[Agent]) -> bool:
         """Step 3a: a minimum subset S of C whose replanning resolves all conflicts."""

@@ -106,6 +106,8 @@ OPTIONS: List[Tuple[str, str, str]] = [
     ("expand-budget", "<n>", "Conflicts for the expansion step 3c"),
     ("on-occupied", "<mode>", "A joiner whose start is occupied {wait: waits at the entrance until it is free|"
      "refuse: is unplaced}"),
+    ("keep", "<plan>", "Step 3c, below the collisions: {current: keep each existing agent's plan before the "
+     "event where possible|none: no preference (the paper)}"),
     ("format", "<f>", "The --online protocol: {facts: fact batches ended by '---'|json: one JSON object per line}"),
 ]
 #: dmapf's flags: (name, help)
@@ -177,6 +179,7 @@ def options_from(values: Dict[str, str], flags: Dict[str, bool], limit: Optional
         soc_budget=_count(get("soc-budget", str(d.soc_budget)), "soc-budget", 1),
         expand_budget=_count(get("expand-budget", str(d.expand_budget)), "expand-budget", 1),
         on_occupied=_choice(get("on-occupied", d.on_occupied), "on-occupied"),
+        keep=_choice(get("keep", d.keep), "keep"),
         format=_choice(get("format", d.format), "format"), time_limit=limit)
 
 

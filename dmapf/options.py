@@ -17,10 +17,14 @@ INITIAL = ("batches", "joint")
 ON_OCCUPIED = ("wait", "refuse")
 #: the online protocol's formats
 FORMATS = ("facts", "json")
+#: step 3c's preference below the collision count: each existing agent's plan
+#: before the event (``current``), or none, as in the paper (``none``)
+KEEP = ("current", "none")
 
 #: the options with a fixed set of values (the command line's and the library's)
 CHOICES = {"strategy": STRATEGIES, "on_goal": ("stay", "vanish"), "horizon": ("absolute", "relative"),
-           "quality": ("soc", "any"), "initial": INITIAL, "on_occupied": ON_OCCUPIED, "format": FORMATS}
+           "quality": ("soc", "any"), "initial": INITIAL, "on_occupied": ON_OCCUPIED, "format": FORMATS,
+           "keep": KEEP}
 
 #: the largest count option (budgets, batch, bounds): clasp's solve limits are 32-bit
 MAX_COUNT = 2 ** 32 - 1
@@ -57,6 +61,10 @@ class Options:
     #: plain MAPF: ``batches`` inserts the team batch by batch with the
     #: method itself; ``joint`` plans everyone together (smallest horizon)
     initial: str = "batches"
+    #: step 3c: among the plans with the fewest collisions, keep each
+    #: existing agent's plan from before the event where possible
+    #: (``current``), or prefer nothing (``none``, the paper's step 3c)
+    keep: str = "current"
     #: agents per batch of ``--initial batches``
     batch: int = 8
     #: ``joint``: find the smallest horizon (True) or plan to the makespan

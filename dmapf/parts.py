@@ -54,6 +54,9 @@ class Parts:
         self.holds: List[Tuple[Agent, Cells]] = []
         #: the version each agent follows
         self.version: Dict[Agent, int] = {}
+        #: the version each agent followed when the current event began, if it
+        #: has a newer one since (step 3c links such a slot to it: ``--keep current``)
+        self.origin: Dict[Agent, int] = {}
         self.slot_chains = chains.Chains()
         self.hold_chains = chains.Chains()
         self.keeps: Set[Tuple[int, int]] = set()
@@ -159,6 +162,8 @@ class Parts:
             self.g.set(ext("fixed", old), fixed)
             return
         j = self._new_hold(agent, future)
+        if old is not None:
+            self.origin.setdefault(agent, old)
         self.drop_version(agent)
         self.version[agent] = j
         self.g.set(ext("fixed", j), fixed)
@@ -214,8 +219,12 @@ class Parts:
         return ext("query", h)
 
     # -- one solve call's set-up and its reading ---------------------------------
-    def activate(self, slots: Dict[Agent, int], nc: Iterable[Agent]) -> None:
-        """Make exactly ``slots`` candidates and the plans of ``nc`` fixed."""
+    def activate(self, slots: Dict[Agent, int], nc: Iterable[Agent], origin: bool = False) -> None:
+        """Make exactly ``slots`` candidates and the plans of ``nc`` fixed.
+
+        A slot that is not replanned follows its agent's current plan version,
+        or with ``origin`` the version it followed when the event began.
+        """
         active = set(slots.values())
         for p in range(len(self.slots)):
             sym = ext("candidate", p)
@@ -224,7 +233,8 @@ class Parts:
         fixed_versions = {self.version[a] for a in nc if a in self.version}
         for j in self.version.values():
             self.g.set(ext("fixed", j), j in fixed_versions)
-        links = {(p, self.version[a]) for a, p in slots.items() if a in self.version}
+        follow = self.origin if origin else {}
+        links = {(p, follow.get(a, self.version[a])) for a, p in slots.items() if a in self.version}
         for p, j in list(self.keeps):
             if (p, j) not in links:
                 self.g.set(ext("current", p, j), False)
@@ -289,6 +299,7 @@ class Parts:
                 self.g.release(ext("candidate", slot.id))
                 self.g.release(ext("penalize", slot.id))
         self._slot_cache = {k: p for k, p in self._slot_cache.items() if self.slots[p].t0 > t}
+        self.origin = {}
         for p, j in list(self.keeps):
             if self.slots[p].t0 <= t:
                 self.g.release(ext("current", p, j))
