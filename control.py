@@ -127,9 +127,11 @@ class Base:
         if replanned:  # (a joiner waiting at the entrance is planned from its entry)
             self.state.planned_at[agent] = max(t, self.state.entry.get(agent, t))
 
-    def solve(self, assumptions: Assumptions, optimize: bool = False, budget: Optional[int] = None) -> Outcome:
-        """One solve call of the Control."""
-        return self.parts.g.solve(assumptions, optimize, budget)
+    def solve(self, assumptions: Assumptions, optimize: bool = False, budget: Optional[int] = None,
+              core: bool = False, anytime: bool = False) -> Outcome:
+        """One solve call of the Control (``core``: core-guided, ``anytime``: see
+        :meth:`dmapf.grounding.Grounder.solve`)."""
+        return self.parts.g.solve(assumptions, optimize, budget, core, anytime)
 
     @staticmethod
     def replanning(slots: Dict[Agent, int], replanned: Iterable[Agent], kept: Iterable[Agent] = ()) -> Assumptions:
@@ -161,9 +163,13 @@ class Base:
         to the solver and costs 1 at the level below the collisions (``penalize``).
 
         The optimisation of step 3c, also the retime tier's tentative plans;
-        bounded by ``--expand-budget`` conflicts.  If the budget runs out
-        before any plan is found, one call without the bound decides: a
-        budget never turns into a claim of unsolvability.
+        bounded by ``--expand-budget`` conflicts.  The optimisation is
+        core-guided (measured on 16x16 grids with 70 + 8 agents: 4 s instead
+        of 49 s of solving, every optimum proven); a core-guided search finds
+        no plan before its optimum, so if the budget runs out first, branch
+        and bound gives its best plan within the budget.  If that finds none
+        either, one call without the bound decides: a budget never turns
+        into a claim of unsolvability.
         """
         self.parts.activate(slots, nc, origin=bool(prefer))
         soft = ext("soft")
@@ -172,9 +178,11 @@ class Base:
             self.parts.g.set(sym, True)
         assume = self.replanning(slots, [a for a in agents if a not in prefer], kept)
         try:
-            best = self.solve(assume, optimize=True, budget=self.opts.expand_budget)
+            best = self.solve(assume, optimize=True, budget=self.opts.expand_budget, core=True)
             if best.sat is None:
                 self.record.all_proven = False
+                best = self.solve(assume, optimize=True, budget=self.opts.expand_budget)
+            if best.sat is None:
                 best = self.solve(assume)
             return best
         finally:

@@ -67,6 +67,10 @@ class Outcome:
     cost: List[int] = field(default_factory=list)
     #: the clingo-dl assignment of the model (retime tier): variable -> value
     dl: Dict[str, int] = field(default_factory=dict)
+    #: the lower bound of each priority level proven in the call (clasp's ``summary.lower``)
+    lower: List[int] = field(default_factory=list)
+    #: a stop ended the (anytime) call: ``atoms`` are the best model so far
+    stopped: bool = False
 
 
 def graph_facts(inst: Instance) -> str:
@@ -227,12 +231,33 @@ class Grounder:
             del self.externals[sym]
 
     def solve(self, assumptions: Sequence[Tuple[Symbol, bool]], optimize: bool,
-              budget: Optional[int] = None) -> Outcome:
-        """One solve call; ``budget`` bounds conflicts (deterministically)."""
+              budget: Optional[int] = None, core: bool = False, anytime: bool = False) -> Outcome:
+        """One solve call; ``budget`` bounds conflicts (deterministically).
+
+        ``core``: optimise core-guided (clasp's ``usc``) in this call, which
+        proves small optima (collision counts, changed agents) by lower bounds
+        where branch and bound has to refute every better plan.  ``anytime``:
+        a stop (time limit, signal) returns the best model found so far, with
+        ``stopped`` set, instead of raising :class:`Stopped`.
+        """
         self.stopper.check()
         conf = self.ctl.configuration.solve
         conf.opt_mode = "opt" if optimize else "ignore"
         conf.solve_limit = str(budget) if budget else "umax,umax"
+        strategy = self.ctl.configuration.solver.opt_strategy
+        if core and optimize:
+            self.ctl.configuration.solver.opt_strategy = "usc"
+        try:
+            outcome = self._solve(assumptions, optimize, anytime)
+            if core and optimize:
+                outcome.lower = [int(x) for x in self.ctl.statistics["summary"].get("lower", [])]
+            return outcome
+        finally:
+            if core and optimize:
+                self.ctl.configuration.solver.opt_strategy = strategy
+
+    def _solve(self, assumptions: Sequence[Tuple[Symbol, bool]], optimize: bool, anytime: bool) -> Outcome:
+        """The solve call of :meth:`solve`, with the configuration set."""
         outcome = Outcome(sat=None)
 
         def on_model(model: clingo.Model) -> None:
@@ -259,7 +284,10 @@ class Grounder:
             raise Stopped() from None
         self.solve_ms += int((time.monotonic() - started) * 1000)
         if res.interrupted and self.stopper.requested():
-            raise Stopped()
+            if not (anytime and outcome.atoms):
+                raise Stopped()
+            outcome.sat, outcome.proven, outcome.stopped = True, False, True
+            return outcome
         if res.satisfiable:
             outcome.sat = True
             outcome.proven = outcome.proven or res.exhausted or not optimize
