@@ -120,10 +120,16 @@ class Base:
             out[a] = p
         return out
 
-    def commit(self, agent: Agent, t: int, cells: Cells, fixed: bool = True, replanned: bool = True) -> None:
-        """Make ``cells`` the agent's plan from ``t`` (journalled for undo)."""
+    def commit(self, agent: Agent, t: int, cells: Cells, fixed: bool = True, replanned: bool = True,
+               ground: bool = True) -> None:
+        """Make ``cells`` the agent's plan from ``t`` (journalled for undo; without
+        ``ground``, when the run stops, only the state's plan)."""
         self.journal.setdefault(agent, self.state.plan.get(agent))
-        self.parts.commit(agent, t, cells, fixed)
+        if ground:
+            self.parts.commit(agent, t, cells, fixed)
+        else:
+            self.state.plan[agent] = {**{tt: v for tt, v in self.state.plan.get(agent, {}).items() if tt < t},
+                                      **cells}
         if replanned:  # (a joiner waiting at the entrance is planned from its entry)
             self.state.planned_at[agent] = max(t, self.state.entry.get(agent, t))
 
@@ -270,6 +276,50 @@ class Steps(Base):
         return [a for a in conflict if a not in kept and a in self.parts.version
                 and self.journal.get(a, self.state.plan.get(a)) is not None]
 
+    def settle(self, t: int, initial: List[Agent]) -> None:
+        """``--keep current``, once the event is solved: the fewest of its changed
+        existing agents that need their new plans; the others get back the plan
+        they had when the event began.
+
+        One core-guided call over ``initial`` and the changed agents, every
+        other plan fixed and collisions hard: a changed agent that is not
+        replanned follows its version from before the event, and replanning
+        it costs 1 (``penalize``).  The current plans are a model, so this
+        only ever returns agents to their plans; a budget that runs out keeps them.
+        """
+        moved = [a for a in self.preferred(list(self.journal), list(self.deviated))
+                 if a not in initial and self.journal[a] != self.state.plan.get(a)]
+        if not moved:
+            return
+        agents = list(initial) + moved
+        slots = self.slots_for(initial, t)
+        wide, self.bound = self.bound, self.first_bound()  # the changed agents' slots of the first bound
+        try:
+            slots.update(self.slots_for(moved, t))
+        finally:
+            self.bound = wide
+        self.parts.activate(slots, [a for a in self.state.present(t) if a not in agents], origin=True)
+        switches = [ext("changes_only")] + [ext("penalize", slots[a]) for a in moved]
+        for sym in switches:
+            self.parts.g.set(sym, True)
+        try:
+            best = self.solve(self.replanning(slots, initial), optimize=True, budget=self.opts.expand_budget, core=True)
+        finally:
+            for sym in switches:
+                self.parts.g.set(sym, False)
+        self.record.all_proven = self.record.all_proven and best.proven
+        replanned = {sym.arguments[0].number for sym in best.atoms if sym.name == "replan"}
+        back = [a for a in moved if slots[a] not in replanned]
+        self.log.add("settle", t, f"  settle: of the changed {names(moved)}, {names(back)} get back their plans "
+                                  f"before the event{'' if best.sat else ' (no answer within the budget)'}",
+                     conflict=tuple(moved), subset=tuple(back), sat=best.sat)
+        if not best.sat or not back:
+            return
+        chosen = [a for a in agents if a not in back]
+        plans = self.parts.extract(self.quality(t, self.replanning(slots, chosen, back), best), slots)
+        for a in agents:
+            self.commit(a, t, plans[a], replanned=a in chosen)
+
     def subset(self, t: int, conflict: List[Agent], nc: List[Agent]) -> bool:
         """Step 3a: a minimum subset S of C whose replanning resolves all conflicts."""
         slots = self.slots_for(conflict, t)
@@ -345,6 +395,7 @@ class Steps(Base):
             conflict, done = self.expand(t, conflict, [a for a in everyone if a not in conflict], kept)
             kept = ()
             if done or self.subset(t, conflict, [a for a in everyone if a not in conflict]):
+                self.settle(t, initial)
                 return
             state = (self.bound, frozenset(conflict))
             if state in seen:  # the expansion cycles: the windows are too tight for C
@@ -382,30 +433,65 @@ class Strategies(Steps):
         self.record.bump("subset", len(everyone))
 
     def min_change(self, t: int, initial: List[Agent]) -> None:
-        """One optimisation: the fewest existing agents whose plans change."""
+        """One optimisation: the fewest existing agents whose plans change.
+
+        Core-guided, so every call proves a lower bound on the changes; the
+        sum of costs follows in the bounded soc phase, the replanned set
+        fixed.  Anytime: when the time limit or a signal stops the
+        optimisation after a plan was found, the best plan so far is kept,
+        with its bound (``changed_lb``, ``changed_proven`` 0), and the run stops.
+        """
         everyone = [a for a in self.state.present(t) if a not in initial] + initial
+        existing = [a for a in everyone if a not in initial]
         while True:
             slots = self.slots_for(everyone, t)
             self.parts.activate(slots, [])
-            penalized = [ext("penalize", slots[a]) for a in everyone if a not in initial]
-            for sym in penalized:
+            switches = [ext("changes_only")] + [ext("penalize", slots[a]) for a in existing]
+            for sym in switches:
                 self.parts.g.set(sym, True)
+            assume = self.replanning(slots, initial)
             try:
-                best = self.solve(self.replanning(slots, initial), optimize=True)
+                best = self.solve(assume, optimize=True, core=True, anytime=True)
             finally:
-                for sym in penalized:
+                for sym in switches:
                     self.parts.g.set(sym, False)
             if best.sat:
                 break
             if best.sat is None:
                 raise Stopped()
-            self.widen("min-change: no plan within the detour bound", t)
-        self.record.all_proven = self.record.all_proven and best.proven
-        plans = self.parts.extract(best, slots)
+            if self.bound.full:
+                raise Unsolvable("min-change")
+            # the reference: straight to exact windows (on 16x16 with 70 + 8 agents the
+            # steps 8 and 16 cost 23 s and over 70 s of grounding, full 50 s)
+            self.bound = Bound(None, None)
+            self.log.add("bound", t, "min-change: no plan within the detour bound: detour bound now full")
         replanned = {sym.arguments[0].number for sym in best.atoms if sym.name == "replan"}
+        chosen = [a for a in everyone if slots[a] in replanned]
+        final = best
+        if not best.stopped:
+            final = self.quality(t, self.replanning(slots, chosen, [a for a in everyone if a not in chosen]), best)
+        plans = self.parts.extract(final, slots)
         for a in everyone:
-            self.commit(a, t, plans[a], replanned=slots[a] in replanned)
-        self.record.bump("subset", sum(1 for a in everyone if a not in initial and slots[a] in replanned))
+            self.commit(a, t, plans[a], replanned=a in chosen, ground=not best.stopped)
+        self.record.bump("subset", sum(1 for a in existing if a in chosen))
+        self.bound_changes(t, existing, best)
+
+    def bound_changes(self, t: int, existing: List[Agent], best: Outcome) -> None:
+        """Record min-change's bound: the changes beyond its proven lower bound
+        (``changed_lb``), whether the optimum was proven (``changed_proven``)."""
+        changes = sum(1 for a in existing if self.journal.get(a, self.state.plan[a]) != self.state.plan[a])
+        lower = best.lower[0] if best.lower else 0
+        proven = best.proven and not best.stopped
+        if proven:
+            lower = changes
+        metrics = self.record.metrics
+        metrics["changed_gap"] = metrics.get("changed_gap", 0) + max(0, changes - lower)
+        metrics["changed_proven"] = min(metrics.get("changed_proven", 1), int(proven))
+        self.record.all_proven = self.record.all_proven and proven
+        self.record.cut = self.record.cut or best.stopped
+        self.log.add("min_change", t, f"min-change: {changes} existing agents changed, lower bound {lower}"
+                                      f"{' (optimal)' if proven else '; stopped, not proven' if best.stopped else ''}",
+                     sat=True, k=changes)
 
     def retime(self, t: int, new: List[Agent], forced: List[Agent], kept: Sequence[Agent] = ()) -> bool:
         """The retime tier: step 1, else delay the existing agents that the new
@@ -1018,6 +1104,8 @@ def solve(inst: Instance, opts: Options, stopper: Stopper, log: EventLog,
     code = EXIT_SOLVED
     try:
         method.run()
+        if method.record.cut:  # min-change kept its best plan so far: the run was stopped
+            raise Stopped()
     except Stopped:
         method.stopped()
         code = EXIT_INTERRUPTED

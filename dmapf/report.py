@@ -89,6 +89,8 @@ class Record:
         "expansions": 0, "conflict_set": 0, "subset": 0, "subsets_tried": 0, "rebuilds": 0})
     all_proven: bool = True
     status: str = "solved"
+    #: a stop ended an anytime optimisation (min-change), whose best plan was kept
+    cut: bool = False
 
     def bump(self, name: str, value: int) -> None:
         """``metrics[name] = max(metrics[name], value)``."""
@@ -179,6 +181,8 @@ def result(inst: Instance, state: State, rec: Record, vanish: bool, timing: Dict
                    unplaced=len(rec.unplaced), rerouted=len(rec.rerouted),
                    delayed=len(rec.delayed - rec.rerouted), delay_total=rec.delay_total)
     metrics.setdefault("horizon", metrics["makespan"])
+    if "changed_gap" in metrics:  # min-change: its changes beyond the proven lower bounds
+        metrics["changed_lb"] = max(0, metrics["changed"] - metrics.pop("changed_gap"))
     return Result(plans=plans, status=rec.status, changed=set(rec.changed), metrics=metrics,
                   unplaced=list(rec.unplaced), unreachable=list(rec.unreachable), stopped=list(rec.stopped),
                   events=list(rec.events),

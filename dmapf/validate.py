@@ -24,7 +24,8 @@ contract* strictly:
   time, where it stood when its goal became unreachable; never complete);
 - ``changed/1``, ``event_result/4`` and the countable metrics (``agents``,
   ``changed``, ``unplaced``, ``moves``, ``soc``, ``makespan``, ``changed =
-  rerouted + delayed``) agree with the plans.  (``soc_lb`` is not checked: as
+  rerouted + delayed``) agree with the plans; min-change's ``changed_lb`` is
+  at most ``changed``, and equal to it when ``changed_proven`` is 1.  (``soc_lb`` is not checked: as
   the README defines it, it may exceed ``soc`` for an agent replanned while
   it already stood at its goal.)
 """
@@ -310,6 +311,20 @@ def _metric_problems(inst: Instance, res: Result, rules: _Rules) -> List[str]:
             and metrics["changed"] != metrics["rerouted"] + metrics["delayed"]:
         problems.append(f"metric(changed,{metrics['changed']}): not metric(rerouted,{metrics['rerouted']}) "
                         f"+ metric(delayed,{metrics['delayed']})")
+    return problems + _bound_problems(metrics)
+
+
+def _bound_problems(metrics: Dict[str, int]) -> List[str]:
+    """min-change's bound: ``changed_lb`` at most ``changed``, equal to it when
+    ``changed_proven`` is 1; ``changed_proven`` is 0 or 1."""
+    problems: List[str] = []
+    proven, lower, changed = metrics.get("changed_proven"), metrics.get("changed_lb"), metrics.get("changed")
+    if proven not in (None, 0, 1):
+        problems.append(f"metric(changed_proven,{proven}): not 0 or 1")
+    if lower is not None and changed is not None and lower > changed:
+        problems.append(f"metric(changed_lb,{lower}): above metric(changed,{changed})")
+    if proven == 1 and lower is not None and lower != changed:
+        problems.append(f"metric(changed_lb,{lower}): the optimum is proven, but metric(changed,{changed}) differs")
     return problems
 
 

@@ -13,15 +13,23 @@
 %                         plan version J it is linked to by current(P,J)
 % Externals:
 %   current(P,J)          slot P's agent currently follows plan version J
-%   penalize(P)           (min-change) replanning slot P costs 1
+%   penalize(P)           (min-change; step 3c with --keep current)
+%                         replanning slot P costs 1
+%   changes_only          (min-change's first call) the sum of costs is not
+%                         minimised: only the changed agents are counted
 %   limit(R,K)            (round R of step 3a) at most K slots replanned
 %   query(T)              (plain MAPF, incmode's check) every replanned
 %                         agent is at its goal from T on
 % Weak constraints (priority: higher first):
 %   @3 one per collision of a slot with a fixed plan (expansion step 3c)
-%   @2 one per replanned existing agent (min-change)
+%   @2 one per replanned existing agent (min-change; step 3c with --keep
+%      current: one per existing agent of C that leaves its plan before
+%      the event)
 %   @1 one per time step before an agent's last arrival (sum of costs)
 % ==========================================================================
+
+#program base.
+#external changes_only.
 
 #program slot(p).
 
@@ -34,7 +42,8 @@
 % --- optimize -------------------------------------------------------------
 :~ collides(p,T), soft. [1@3,slot(p),T]
 :~ replan(p), penalize(p). [1@2,p]
-:~ replan(p), slot(p,_,T0,TE), slot_goal(p,_), T = T0..TE, not done(p,T). [1@1,p,T]
+:~ replan(p), slot(p,_,T0,TE), slot_goal(p,_), T = T0..TE, not done(p,T),
+   not changes_only. [1@1,p,T]
 
 #program hold(j).
 :~ struck(j,T), soft. [1@3,hold(j),T]

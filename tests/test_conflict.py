@@ -244,6 +244,8 @@ def test_min_change_is_minimal(seed: int, specs) -> None:
         assert not feasible(spec, {})
         return
     changed = sorted(a.number for a in res.changed)
+    # the reference proves its optimum and says so (metric changed_proven, changed_lb)
+    assert res.metrics["changed_proven"] == 1 and res.metrics["changed_lb"] == len(changed), res.metrics
     assert feasible(spec, {a: spec.paths[a] for a in spec.existing if a not in changed})
     for smaller in subsets(spec.existing, len(changed)):
         kept = {a: spec.paths[a] for a in spec.existing if a not in smaller}
