@@ -299,7 +299,9 @@ class Steps(Base):
         finally:
             self.bound = wide
         self.parts.activate(slots, [a for a in self.state.present(t) if a not in agents], origin=True)
-        switches = [ext("changes_only")] + [ext("penalize", slots[a]) for a in moved]
+        # with --quality soc the same call minimises the sum of costs below the changes
+        switches = [ext("changes_only")] if self.opts.quality != "soc" else []
+        switches += [ext("penalize", slots[a]) for a in moved]
         for sym in switches:
             self.parts.g.set(sym, True)
         try:
@@ -316,7 +318,7 @@ class Steps(Base):
         if not best.sat or not back:
             return
         chosen = [a for a in agents if a not in back]
-        plans = self.parts.extract(self.quality(t, self.replanning(slots, chosen, back), best), slots)
+        plans = self.parts.extract(best, slots)
         for a in agents:
             self.commit(a, t, plans[a], replanned=a in chosen)
 

@@ -7,7 +7,15 @@
   corners to the opposite corners with zero slack, M = 2(n-1).  An
   instance is emitted only if step 1 fails on it (checked by solving).
 
-Command line: ``python -m dmapf.generate table1 N E K --seed S`` or
+* :func:`dense` -- the crowded regime (issue 16): like :func:`table1`, but
+  the existing plans are optimised (sum of costs, so they wait at their
+  goals instead of wandering) and the K new agents have random tasks.
+* :func:`warehouse` -- a MovingAI warehouse map with E existing agents whose
+  plans execute and K agents joining at time T (scenario rows).
+
+Command line: ``python -m dmapf.generate table1 N E K --seed S``,
+``python -m dmapf.generate dense N E K --seed S``,
+``python -m dmapf.generate warehouse MAP SCEN E K --seed S`` or
 ``python -m dmapf.generate plain N A --makespan M --seed S``.
 """
 from __future__ import annotations
@@ -108,6 +116,52 @@ def table1(n: int, existing: int, new: int, seed: int, tries: int = 20,
     raise RuntimeError(f"no {n}x{n} instance with a failing step 1 in {tries} draws")
 
 
+def step1_fails(text: str, check_limit: Optional[float] = 60.0) -> bool:
+    """Whether step 1 fails on an instance (the conflict strategy expands)."""
+    from dmapf.app import solve_text as run_text  # the generator plans with dmapf itself
+    from dmapf.options import Options
+
+    check, _ = run_text(text, Options(strategy="conflict", quality="any", time_limit=check_limit))
+    return check.metrics.get("expansions", 0) > 0
+
+
+def dense(n: int, existing: int, new: int, seed: int, tries: int = 20) -> str:
+    """A crowded n x n instance on which step 1 fails: E existing agents with
+    sum-of-costs plans (planned once, jointly, to the makespan 2(n-1)) and K new
+    agents with random distinct starts and goals, new at t=0."""
+    m = 2 * (n - 1)
+    for attempt in range(tries):
+        rng = random.Random(seed * 7919 + attempt)
+        tasks = random_tasks(n, existing + new, rng)
+        starts = {s for s, _ in tasks}
+        if len(starts) < existing + new:
+            continue
+        drawn = _existing_plans(facts(n, tasks[:existing], m), "soc")
+        if drawn is None:
+            continue
+        text = facts(n, tasks, m, header=f"dense {n}x{n}: {existing} existing agents with sum-of-costs "
+                                         f"plans, {new} new random agents, makespan {m}, seed {seed} "
+                                         f"(draw {attempt})") + drawn
+        if step1_fails(text):
+            return text
+    raise RuntimeError(f"no dense {n}x{n} instance with a failing step 1 in {tries} draws")
+
+
+@functools.lru_cache(maxsize=64)
+def _existing_plans(text: str, quality: str) -> Optional[str]:
+    """The ``path/3`` facts of the agents of a plain instance, planned jointly by
+    dmapf to the makespan (``None`` if unplannable)."""
+    from dmapf.app import solve_text as run_text
+    from dmapf.options import Options
+
+    res, _ = run_text(text, Options(strategy="replan-all", quality=quality, initial="joint",
+                                    smallest_horizon=False, soc_budget=5000))
+    if res.status != "solved":
+        return None
+    return "".join(f"path({a},{t},{v}). " for a in sorted(res.plans)
+                   for t, v in sorted(res.plans[a].items())) + "\n"
+
+
 @functools.lru_cache(maxsize=512)
 def _existing(n: int, existing: int, seed: int, attempt: int, slack: str,
               reserved: int = 4) -> Optional[Tuple[List[Tuple[Cell, Cell]], str]]:
@@ -137,6 +191,81 @@ def _existing(n: int, existing: int, seed: int, attempt: int, slack: str,
     return tasks, paths
 
 
+def warehouse(map_path: str, scen_path: str, existing: int, new: int, seed: int,
+              join_time: int = 10, tries: int = 10) -> str:
+    """E existing agents on a MovingAI map (scenario rows from an offset drawn
+    by seed) with executing plans, and K more rows joining at ``join_time``.
+
+    The existing plans come from prioritised planning (:func:`prioritised`):
+    dmapf's own initial planning of 100 agents on the 161x63 warehouse did
+    not finish within 200 s.  The instance checks refuse plans that collide.
+    """
+    from dmapf.importers import movingai_instance
+    from dmapf.instance import load_text
+
+    rng = random.Random(seed)
+    for attempt in range(tries):
+        offset = rng.randrange(0, 1000 - existing - new)
+        text = movingai_instance(map_path, scen_path, existing, new=new, join_time=join_time, offset=offset)
+        inst = load_text(text)
+        agents = sorted(inst.agents, key=lambda a: a.number)[:existing]
+        plans = prioritised(inst, agents)
+        if plans is None:
+            continue
+        paths = "".join(f"path({a},{t},{v}). " for a in agents for t, v in sorted(plans[a].items()))
+        return (f"% warehouse family: {existing} existing agents (prioritised plans), {new} joining at "
+                f"t={join_time}, seed {seed}, scenario offset {offset}\n" + text + paths + "\n")
+    raise RuntimeError(f"no prioritised plans for {existing} agents in {tries} draws")
+
+
+def prioritised(inst, agents: Sequence) -> Optional[dict]:
+    """Plans for ``agents`` in order, each by A* in space-time around the earlier
+    ones (vertex and swap conflicts; every agent stays at its goal to the
+    makespan, and its start is taken at t=0); ``None`` if one has no plan."""
+    import heapq
+
+    m = inst.makespan
+    taken = {(inst.start[a], 0) for a in agents}
+    crossed: set = set()
+    last: dict = {}  # vertex -> the last time any plan is there
+    plans: dict = {}
+    for a in agents:
+        start, goal = inst.start[a], inst.goal[a]
+        h = inst.distances_to(goal)
+        seen = {(start, 0): None}
+        heap = [(h[start], 0, start)]
+        end = None
+        while heap:
+            _f, t, v = heapq.heappop(heap)
+            if v == goal and last.get(goal, -1) < t:
+                end = (v, t)
+                break
+            if t == m:
+                continue
+            for w in [v] + list(inst.adj[v]):
+                if (w, t + 1) in seen or (w, t + 1) in taken or (v, w, t + 1) in crossed or w not in h:
+                    continue
+                if t + 1 + h[w] > m:
+                    continue
+                seen[(w, t + 1)] = (v, t)
+                heapq.heappush(heap, (t + 1 + h[w], t + 1, w))
+        if end is None:
+            return None
+        cells, node = {}, end
+        while node is not None:
+            cells[node[1]] = node[0]
+            node = seen[node]
+        for t in range(end[1] + 1, m + 1):
+            cells[t] = goal
+        for t, v in cells.items():
+            taken.add((v, t))
+            last[v] = max(last.get(v, -1), t)
+            if t > 0 and cells[t - 1] != v:
+                crossed.add((v, cells[t - 1], t))
+        plans[a] = cells
+    return plans
+
+
 def main(argv: Optional[Sequence[str]] = None) -> None:
     """``python -m dmapf.generate``: write an instance on stdout."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
@@ -147,6 +276,18 @@ def main(argv: Optional[Sequence[str]] = None) -> None:
     t1.add_argument("existing", type=int, help="existing agents")
     t1.add_argument("new", type=int, help="new corner agents (1-8)")
     t1.add_argument("--seed", type=int, default=1)
+    de = sub.add_parser("dense", help="a crowded instance: optimised existing plans, random new agents")
+    de.add_argument("n", type=int, help="grid size")
+    de.add_argument("existing", type=int, help="existing agents")
+    de.add_argument("new", type=int, help="new agents")
+    de.add_argument("--seed", type=int, default=1)
+    wh = sub.add_parser("warehouse", help="a MovingAI map: existing agents with plans, agents joining")
+    wh.add_argument("map")
+    wh.add_argument("scen")
+    wh.add_argument("existing", type=int)
+    wh.add_argument("new", type=int)
+    wh.add_argument("--join-time", type=int, default=10)
+    wh.add_argument("--seed", type=int, default=1)
     pl = sub.add_parser("plain", help="random plain MAPF")
     pl.add_argument("n", type=int, help="grid size")
     pl.add_argument("agents", type=int)
@@ -156,6 +297,10 @@ def main(argv: Optional[Sequence[str]] = None) -> None:
     ns = ap.parse_args(argv)
     if ns.kind == "table1":
         sys.stdout.write(table1(ns.n, ns.existing, ns.new, ns.seed))
+    elif ns.kind == "dense":
+        sys.stdout.write(dense(ns.n, ns.existing, ns.new, ns.seed))
+    elif ns.kind == "warehouse":
+        sys.stdout.write(warehouse(ns.map, ns.scen, ns.existing, ns.new, ns.seed, ns.join_time))
     else:
         sys.stdout.write(plain(ns.n, ns.agents, ns.seed, ns.makespan, ns.density))
 
