@@ -7,7 +7,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 EXAMPLE ?= instances/figure2.lp
 
-.PHONY: setup constraints run test test-fast bench bench-quick bench-scale render clean
+.PHONY: setup constraints run test test-fast bench bench-quick bench-scale bench-crowded render clean
 
 setup: $(STAMP)
 
@@ -55,6 +55,13 @@ bench-quick: setup
 # --stagger-arrivals: the online streams repeat a start cell at one time, which dmapf refuses (column arrivals_delayed)
 bench-scale: setup
 	$(BIN)/dmapf-bench-scale --out bench-results/scale.csv --plot bench-results/scale.png --stagger-arrivals
+
+# issue 16: the crowded regime (dense grids, the seed-like family, the warehouse with joiners);
+# resumable CSV; instances cached in bench-results/crowded-instances; CROWDED_ROWS/CROWDED_LIMIT to narrow it
+CROWDED_LIMIT ?= 60
+bench-crowded: setup
+	$(BIN)/python -m dmapf.bench_crowded --limit $(CROWDED_LIMIT) $(if $(CROWDED_ROWS),--rows '$(CROWDED_ROWS)') \
+		--out bench-results/crowded.csv --plot bench-results/crowded.png
 
 render: setup
 	mkdir -p out
