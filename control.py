@@ -437,45 +437,45 @@ class Strategies(Steps):
     def min_change(self, t: int, initial: List[Agent]) -> None:
         """One optimisation: the fewest existing agents whose plans change.
 
-        Core-guided, so every call proves a lower bound on the changes; the
-        sum of costs follows in the bounded soc phase, the replanned set
-        fixed.  Anytime: when the time limit or a signal stops the
-        optimisation after a plan was found, the best plan so far is kept,
-        with its bound (``changed_lb``, ``changed_proven`` 0), and the run stops.
+        It starts from the conflict method's plans (:meth:`resolve`): an
+        upper bound, and a model inside windows of the first bound that also
+        hold every agent's plan before the event, so no window has to grow.
+        Not replanned means keeping the plan before the event.  The call is
+        core-guided, so it proves lower bounds; the sum of costs follows in
+        the bounded soc phase, the replanned set fixed.  Anytime: when the
+        time limit or a signal stops it, the best plans so far are kept (the
+        conflict method's if it found none better), with the bound
+        (``changed_lb``, ``changed_proven`` 0), and the run stops.
         """
+        self.resolve(t, initial)
         everyone = [a for a in self.state.present(t) if a not in initial] + initial
         existing = [a for a in everyone if a not in initial]
-        while True:
+        self.bound = self.first_bound()
+        self.state.also = {a: self.journal[a] for a in existing if self.journal.get(a) is not None}
+        try:
             slots = self.slots_for(everyone, t)
-            self.parts.activate(slots, [])
-            switches = [ext("changes_only")] + [ext("penalize", slots[a]) for a in existing]
+        finally:
+            self.state.also = {}
+        self.parts.activate(slots, [], origin=True)
+        switches = [ext("changes_only")] + [ext("penalize", slots[a]) for a in existing]
+        for sym in switches:
+            self.parts.g.set(sym, True)
+        try:
+            best = self.solve(self.replanning(slots, initial), optimize=True, core=True, anytime=True)
+        finally:
             for sym in switches:
-                self.parts.g.set(sym, True)
-            assume = self.replanning(slots, initial)
-            try:
-                best = self.solve(assume, optimize=True, core=True, anytime=True)
-            finally:
-                for sym in switches:
-                    self.parts.g.set(sym, False)
-            if best.sat:
-                break
-            if best.sat is None:
-                raise Stopped()
-            if self.bound.full:
-                raise Unsolvable("min-change")
-            # the reference: straight to exact windows (on 16x16 with 70 + 8 agents the
-            # steps 8 and 16 cost 23 s and over 70 s of grounding, full 50 s)
-            self.bound = Bound(None, None)
-            self.log.add("bound", t, "min-change: no plan within the detour bound: detour bound now full")
-        replanned = {sym.arguments[0].number for sym in best.atoms if sym.name == "replan"}
-        chosen = [a for a in everyone if slots[a] in replanned]
-        final = best
-        if not best.stopped:
-            final = self.quality(t, self.replanning(slots, chosen, [a for a in everyone if a not in chosen]), best)
-        plans = self.parts.extract(final, slots)
-        for a in everyone:
-            self.commit(a, t, plans[a], replanned=a in chosen, ground=not best.stopped)
-        self.record.bump("subset", sum(1 for a in existing if a in chosen))
+                self.parts.g.set(sym, False)
+        if best.sat:
+            replanned = {sym.arguments[0].number for sym in best.atoms if sym.name == "replan"}
+            chosen = [a for a in everyone if slots[a] in replanned]
+            final = best
+            if not best.stopped:
+                final = self.quality(t, self.replanning(slots, chosen, [a for a in everyone if a not in chosen]),
+                                     best)
+            plans = self.parts.extract(final, slots)
+            for a in everyone:
+                self.commit(a, t, plans[a], replanned=a in chosen, ground=not best.stopped)
+            self.record.bump("subset", sum(1 for a in existing if a in chosen))
         self.bound_changes(t, existing, best)
 
     def bound_changes(self, t: int, existing: List[Agent], best: Outcome) -> None:

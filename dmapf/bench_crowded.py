@@ -43,9 +43,10 @@ DEFAULT_PLOT = "bench-results/crowded.png"
 INSTANCES = "bench-results/crowded-instances"
 RUNS = "bench-results/crowded-runs"
 DEFAULT_LIMIT = 60.0
-STRATEGIES = ("conflict", "conflict-paper", "enumerate", "replan-all", "min-change")
-#: a bench strategy -> the dmapf options it runs with
-ARGS = {"conflict-paper": ["--strategy", "conflict", "--keep", "none"]}
+STRATEGIES = ("conflict", "conflict-paper", "enumerate", "enumerate-paper", "replan-all", "min-change")
+#: a bench strategy -> the dmapf options it runs with (``-paper``: the paper's step 3c)
+ARGS = {"conflict-paper": ["--strategy", "conflict", "--keep", "none"],
+        "enumerate-paper": ["--strategy", "enumerate", "--keep", "none"]}
 
 COLUMNS = ["row", "family", "n", "existing", "new", "seed", "strategy", "solved", "status", "exit_code", "valid",
            "time_s", "ground_s", "solve_s", "expansions", "conflict_set", "subset", "subsets_tried", "changed",
@@ -147,8 +148,9 @@ def run_strategy(row: Row, instance: str, strategy: str, limit: float, workdir: 
 
 def compare(records: Sequence[Dict[str, str]]) -> None:
     """Fill the columns that compare each run with its row's min-change run."""
+    # a reference is a valid min-change result with its bound (also one stopped with its best plan)
     ref = {r["row"]: r for r in records if r["strategy"] == "min-change" and r.get("valid") == "Y"
-           and r.get("changed")}
+           and r.get("changed") and r.get("changed_lb")}
     for rec in records:
         mc = ref.get(rec["row"])
         if mc is None:
@@ -190,7 +192,8 @@ def medians(recs: Sequence[Mapping[str, str]]) -> Dict[str, Optional[float]]:
     """The median of each numeric column over a group's runs (solved runs only for changed)."""
     keys = ("time_s", "ground_s", "solve_s", "expansions", "conflict_set", "subset", "subsets_tried")
     out = {k: _median([_f(r.get(k)) for r in recs]) for k in keys}
-    out["changed"] = _median([_f(r.get("changed")) for r in recs if r.get("valid") == "Y"])
+    out["changed"] = _median([_f(r.get("changed")) for r in recs if r.get("valid") == "Y"
+                              and (r.get("solved") == "Y" or r.get("changed_lb"))])
     out["solved"] = float(sum(1 for r in recs if r.get("solved") == "Y"))
     return out
 
@@ -227,11 +230,12 @@ def targets(records: Sequence[Mapping[str, str]],
     """The issue's targets, each met or missed, from the medians."""
     out = ["Targets (medians):"]
     for group in sorted({g for g, _ in grouped}):
-        tried = medians(grouped.get((group, "enumerate"), [])).get("subsets_tried")
-        if tried is not None and tried >= 10:
-            ratio = paired_ratio(records, group, "conflict", "enumerate")
-            out.append(f"- {group}: enumerate tries {tried:.0f} subsets; conflict/enumerate time {_cell(ratio, 2)} "
-                       f"(target <= 0.2: {'met' if ratio is not None and ratio <= 0.2 else 'missed'})")
+        for conflict_s, enumerate_s in (("conflict", "enumerate"), ("conflict-paper", "enumerate-paper")):
+            tried = medians(grouped.get((group, enumerate_s), [])).get("subsets_tried")
+            if tried is not None and tried >= 10:
+                ratio = paired_ratio(records, group, conflict_s, enumerate_s)
+                out.append(f"- {group}: {enumerate_s} tries {tried:.0f} subsets; {conflict_s}/{enumerate_s} time "
+                           f"{_cell(ratio, 2)} (target <= 0.2: {'met' if ratio is not None and ratio <= 0.2 else 'missed'})")
         conflict = medians(grouped.get((group, "conflict"), []))
         if group.startswith("dense-16x16-70+8"):
             ratio = paired_ratio(records, group, "conflict", "min-change", "changed")
@@ -252,6 +256,7 @@ def targets(records: Sequence[Mapping[str, str]],
 
 
 MARKERS = {"conflict": ("o", "tab:blue"), "conflict-paper": ("x", "tab:cyan"), "enumerate": ("s", "tab:orange"),
+           "enumerate-paper": ("+", "tab:brown"),
            "replan-all": ("^", "tab:red"), "min-change": ("D", "tab:green")}
 
 

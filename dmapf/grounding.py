@@ -284,9 +284,10 @@ class Grounder:
             raise Stopped() from None
         self.solve_ms += int((time.monotonic() - started) * 1000)
         if res.interrupted and self.stopper.requested():
-            if not (anytime and outcome.atoms):
+            if not anytime:
                 raise Stopped()
-            outcome.sat, outcome.proven, outcome.stopped = True, False, True
+            # the best model so far (sat None if there is none yet; the bound is read all the same)
+            outcome.sat, outcome.proven, outcome.stopped = (True if outcome.atoms else None), False, True
             return outcome
         if res.satisfiable:
             outcome.sat = True

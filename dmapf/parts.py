@@ -109,10 +109,12 @@ class Parts:
         return p
 
     def _fits(self, slot: Slot, agent: Agent, t0: int) -> bool:
-        """Whether the agent's current plan lies inside a cached slot's window."""
+        """Whether the agent's current plan (and its plan in ``State.also``) lies
+        inside a cached slot's window."""
         te = self.state.end[agent]
+        plans = (self.state.plan.get(agent, {}), self.state.also.get(agent, {}))
         return all(v in slot.cells and slot.cells[v][0] <= t <= slot.cells[v][1]
-                   for t, v in self.state.plan.get(agent, {}).items() if t0 <= t <= te)
+                   for plan in plans for t, v in plan.items() if t0 <= t <= te)
 
     def _slot_facts(self, p: int, agent: Agent, t0: int, cells: Window) -> str:
         """The facts of slot ``p`` (agent.lp's input) with its chain links."""

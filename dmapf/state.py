@@ -168,6 +168,9 @@ class State:
         #: agents leave the map at their goals (nobody parks)
         self.vanish = vanish
         self.plan: Dict[Agent, Cells] = {}
+        #: plans a new window must hold besides the current one (min-change: the
+        #: plans before the event, so that keeping them stays possible)
+        self.also: Dict[Agent, Cells] = {}
         self.goal: Dict[Agent, Vertex] = dict(inst.goal)
         self.end: Dict[Agent, int] = {a: self.end_of(a) for a in inst.agents}
         #: when each agent was last (re)planned, for ``soc_lb``
@@ -325,11 +328,12 @@ class State:
         return d2
 
     def _with_current(self, agent: Agent, t0: int, te: int, cells: Window) -> Window:
-        """Widen a window so that the agent's current plan fits (if it avoids blocks)."""
-        current = self.plan.get(agent)
-        if current is not None and not (self.blocked_at(t0) & set(current.values())):
-            for t, v in current.items():
-                if t0 <= t <= te:
-                    lo, hi = cells.get(v, (t, t))
-                    cells[v] = (min(lo, t), max(hi, t))
+        """Widen a window so that the agent's current plan (and its plan in
+        :attr:`also`) fits, if it avoids blocks."""
+        for current in (self.plan.get(agent), self.also.get(agent)):
+            if current is not None and not (self.blocked_at(t0) & set(current.values())):
+                for t, v in current.items():
+                    if t0 <= t <= te:
+                        lo, hi = cells.get(v, (t, t))
+                        cells[v] = (min(lo, t), max(hi, t))
         return cells
