@@ -64,7 +64,8 @@ def test_text_output_is_a_time_indexed_table_and_q_silences_it() -> None:
     assert len(rows) == 7
     # the entries start in one column, and a run of waits is one entry t1-t2:cell
     assert len({re.search(r"\s(\d+(-\d+)?:\()", line).start(1) for line in rows}) == 1
-    assert "1-2:(1,3)" in rows[0] and rows[0].split("  ")[-1].startswith("0:")
+    # (which waits depends on which optimum step 3c finds: core-guided it is another one)
+    assert re.search(r" \d+-\d+:\(", rows[0]) and rows[0].split("  ")[-1].startswith("0:")
     quiet = dmapf("-q")
     assert quiet.returncode == proc.returncode
     assert not [line for line in quiet.stdout.splitlines() if line.startswith("agent ")]
