@@ -120,16 +120,24 @@ class Base:
             out[a] = p
         return out
 
-    def commit(self, agent: Agent, t: int, cells: Cells, fixed: bool = True, replanned: bool = True) -> None:
-        """Make ``cells`` the agent's plan from ``t`` (journalled for undo)."""
+    def commit(self, agent: Agent, t: int, cells: Cells, fixed: bool = True, replanned: bool = True,
+               ground: bool = True) -> None:
+        """Make ``cells`` the agent's plan from ``t`` (journalled for undo; without
+        ``ground``, when the run stops, only the state's plan)."""
         self.journal.setdefault(agent, self.state.plan.get(agent))
-        self.parts.commit(agent, t, cells, fixed)
+        if ground:
+            self.parts.commit(agent, t, cells, fixed)
+        else:
+            self.state.plan[agent] = {**{tt: v for tt, v in self.state.plan.get(agent, {}).items() if tt < t},
+                                      **cells}
         if replanned:  # (a joiner waiting at the entrance is planned from its entry)
             self.state.planned_at[agent] = max(t, self.state.entry.get(agent, t))
 
-    def solve(self, assumptions: Assumptions, optimize: bool = False, budget: Optional[int] = None) -> Outcome:
-        """One solve call of the Control."""
-        return self.parts.g.solve(assumptions, optimize, budget)
+    def solve(self, assumptions: Assumptions, optimize: bool = False, budget: Optional[int] = None,
+              core: bool = False, anytime: bool = False) -> Outcome:
+        """One solve call of the Control (``core``: core-guided, ``anytime``: see
+        :meth:`dmapf.grounding.Grounder.solve`)."""
+        return self.parts.g.solve(assumptions, optimize, budget, core, anytime)
 
     @staticmethod
     def replanning(slots: Dict[Agent, int], replanned: Iterable[Agent], kept: Iterable[Agent] = ()) -> Assumptions:
@@ -151,28 +159,41 @@ class Base:
         return best
 
     def solve_soft(self, slots: Dict[Agent, int], agents: List[Agent], nc: List[Agent],
-                   kept: Sequence[Agent] = ()) -> Outcome:
+                   kept: Sequence[Agent] = (), prefer: Sequence[Agent] = ()) -> Outcome:
         """Replan ``agents`` with collisions against ``nc`` as weak constraints
         (``kept`` slots follow their current plans: a delayed or displaced agent's
         forced plan, whose collisions count the same way).
 
+        The agents of ``prefer`` (existing agents of C, ``--keep current``) may
+        keep the plan they had when the event began: their ``replan`` is left
+        to the solver and costs 1 at the level below the collisions (``penalize``).
+
         The optimisation of step 3c, also the retime tier's tentative plans;
-        bounded by ``--expand-budget`` conflicts.  If the budget runs out
-        before any plan is found, one call without the bound decides: a
-        budget never turns into a claim of unsolvability.
+        bounded by ``--expand-budget`` conflicts.  The optimisation is
+        core-guided (measured on 16x16 grids with 70 + 8 agents: 4 s instead
+        of 49 s of solving, every optimum proven); a core-guided search finds
+        no plan before its optimum, so if the budget runs out first, branch
+        and bound gives its best plan within the budget.  If that finds none
+        either, one call without the bound decides: a budget never turns
+        into a claim of unsolvability.
         """
-        self.parts.activate(slots, nc)
+        self.parts.activate(slots, nc, origin=bool(prefer))
         soft = ext("soft")
-        self.parts.g.set(soft, True)
-        assume = self.replanning(slots, agents, kept)
+        switches = [soft] + [ext("penalize", slots[a]) for a in prefer]
+        for sym in switches:
+            self.parts.g.set(sym, True)
+        assume = self.replanning(slots, [a for a in agents if a not in prefer], kept)
         try:
-            best = self.solve(assume, optimize=True, budget=self.opts.expand_budget)
+            best = self.solve(assume, optimize=True, budget=self.opts.expand_budget, core=True)
             if best.sat is None:
                 self.record.all_proven = False
+                best = self.solve(assume, optimize=True, budget=self.opts.expand_budget)
+            if best.sat is None:
                 best = self.solve(assume)
             return best
         finally:
-            self.parts.g.set(soft, False)
+            for sym in switches:
+                self.parts.g.set(sym, False)
 
 
 
@@ -221,7 +242,8 @@ class Steps(Base):
         """
         while True:
             slots = self.slots_for(conflict, t)
-            best = self.solve_soft(slots, [a for a in conflict if a not in kept], nc, kept)
+            best = self.solve_soft(slots, [a for a in conflict if a not in kept], nc, kept,
+                                   self.preferred(conflict, kept))
             if best.sat:
                 break
             if kept:  # a forced plan that cannot be kept at all (it misses its goal): replan it
@@ -231,6 +253,7 @@ class Steps(Base):
         self.record.all_proven = self.record.all_proven and best.proven
         self.record.metrics["expansions"] += 1
         plans = self.parts.extract(best, slots)
+        replanned = {sym.arguments[0].number for sym in best.atoms if sym.name == "replan"}
         collided, hit = self.parts.hits(best, slots)
         free = [a for a in conflict if a not in collided]
         self.log.add("expand", t, f"step 3c: replan C={names(conflict)} against NC: "
@@ -238,12 +261,66 @@ class Steps(Base):
                                   f"join C; collision-free {names(free)} move to NC",
                      conflict=tuple(conflict), nc=len(nc), sat=True, subset=tuple(sorted(hit)))
         for a in conflict:
-            self.commit(a, t, plans[a], fixed=a not in collided, replanned=a not in kept)
+            self.commit(a, t, plans[a], fixed=a not in collided, replanned=slots[a] in replanned)
         if not hit:
             return [], True
         conflict = sorted(collided) + sorted(a for a in hit if a not in collided)
         self.record.bump("conflict_set", len(conflict))
         return conflict, False
+
+    def preferred(self, conflict: List[Agent], kept: Sequence[Agent]) -> List[Agent]:
+        """The agents of C whose plan before the event step 3c prefers (``--keep
+        current``): every existing one, except those with forced plans (``kept``)."""
+        if self.opts.keep != "current":
+            return []
+        return [a for a in conflict if a not in kept and a in self.parts.version
+                and self.journal.get(a, self.state.plan.get(a)) is not None]
+
+    def settle(self, t: int, initial: List[Agent]) -> None:
+        """``--keep current``, once the event is solved: the fewest of its changed
+        existing agents that need their new plans; the others get back the plan
+        they had when the event began.
+
+        One core-guided call over ``initial`` and the changed agents, every
+        other plan fixed and collisions hard: a changed agent that is not
+        replanned follows its version from before the event, and replanning
+        it costs 1 (``penalize``).  The current plans are a model, so this
+        only ever returns agents to their plans; a budget that runs out keeps them.
+        """
+        moved = [a for a in self.preferred(list(self.journal), list(self.deviated))
+                 if a not in initial and self.journal[a] != self.state.plan.get(a)]
+        if not moved:
+            return
+        agents = list(initial) + moved
+        slots = self.slots_for(initial, t)
+        wide, self.bound = self.bound, self.first_bound()  # the changed agents' slots of the first bound
+        try:
+            slots.update(self.slots_for(moved, t))
+        finally:
+            self.bound = wide
+        self.parts.activate(slots, [a for a in self.state.present(t) if a not in agents], origin=True)
+        # with --quality soc the same call minimises the sum of costs below the changes
+        switches = [ext("changes_only")] if self.opts.quality != "soc" else []
+        switches += [ext("penalize", slots[a]) for a in moved]
+        for sym in switches:
+            self.parts.g.set(sym, True)
+        try:
+            best = self.solve(self.replanning(slots, initial), optimize=True, budget=self.opts.expand_budget, core=True)
+        finally:
+            for sym in switches:
+                self.parts.g.set(sym, False)
+        self.record.all_proven = self.record.all_proven and best.proven
+        replanned = {sym.arguments[0].number for sym in best.atoms if sym.name == "replan"}
+        back = [a for a in moved if slots[a] not in replanned]
+        self.log.add("settle", t, f"  settle: of the changed {names(moved)}, {names(back)} get back their plans "
+                                  f"before the event{'' if best.sat else ' (no answer within the budget)'}",
+                     conflict=tuple(moved), subset=tuple(back), sat=best.sat)
+        if not best.sat or not back:
+            return
+        chosen = [a for a in agents if a not in back]
+        plans = self.parts.extract(best, slots)
+        for a in agents:
+            self.commit(a, t, plans[a], replanned=a in chosen)
 
     def subset(self, t: int, conflict: List[Agent], nc: List[Agent]) -> bool:
         """Step 3a: a minimum subset S of C whose replanning resolves all conflicts."""
@@ -320,6 +397,7 @@ class Steps(Base):
             conflict, done = self.expand(t, conflict, [a for a in everyone if a not in conflict], kept)
             kept = ()
             if done or self.subset(t, conflict, [a for a in everyone if a not in conflict]):
+                self.settle(t, initial)
                 return
             state = (self.bound, frozenset(conflict))
             if state in seen:  # the expansion cycles: the windows are too tight for C
@@ -357,30 +435,65 @@ class Strategies(Steps):
         self.record.bump("subset", len(everyone))
 
     def min_change(self, t: int, initial: List[Agent]) -> None:
-        """One optimisation: the fewest existing agents whose plans change."""
+        """One optimisation: the fewest existing agents whose plans change.
+
+        It starts from the conflict method's plans (:meth:`resolve`): an
+        upper bound, and a model inside windows of the first bound that also
+        hold every agent's plan before the event, so no window has to grow.
+        Not replanned means keeping the plan before the event.  The call is
+        core-guided, so it proves lower bounds; the sum of costs follows in
+        the bounded soc phase, the replanned set fixed.  Anytime: when the
+        time limit or a signal stops it, the best plans so far are kept (the
+        conflict method's if it found none better), with the bound
+        (``changed_lb``, ``changed_proven`` 0), and the run stops.
+        """
+        self.resolve(t, initial)
         everyone = [a for a in self.state.present(t) if a not in initial] + initial
-        while True:
+        existing = [a for a in everyone if a not in initial]
+        self.bound = self.first_bound()
+        self.state.also = {a: self.journal[a] for a in existing if self.journal.get(a) is not None}
+        try:
             slots = self.slots_for(everyone, t)
-            self.parts.activate(slots, [])
-            penalized = [ext("penalize", slots[a]) for a in everyone if a not in initial]
-            for sym in penalized:
-                self.parts.g.set(sym, True)
-            try:
-                best = self.solve(self.replanning(slots, initial), optimize=True)
-            finally:
-                for sym in penalized:
-                    self.parts.g.set(sym, False)
-            if best.sat:
-                break
-            if best.sat is None:
-                raise Stopped()
-            self.widen("min-change: no plan within the detour bound", t)
-        self.record.all_proven = self.record.all_proven and best.proven
-        plans = self.parts.extract(best, slots)
-        replanned = {sym.arguments[0].number for sym in best.atoms if sym.name == "replan"}
-        for a in everyone:
-            self.commit(a, t, plans[a], replanned=slots[a] in replanned)
-        self.record.bump("subset", sum(1 for a in everyone if a not in initial and slots[a] in replanned))
+        finally:
+            self.state.also = {}
+        self.parts.activate(slots, [], origin=True)
+        switches = [ext("changes_only")] + [ext("penalize", slots[a]) for a in existing]
+        for sym in switches:
+            self.parts.g.set(sym, True)
+        try:
+            best = self.solve(self.replanning(slots, initial), optimize=True, core=True, anytime=True)
+        finally:
+            for sym in switches:
+                self.parts.g.set(sym, False)
+        if best.sat:
+            replanned = {sym.arguments[0].number for sym in best.atoms if sym.name == "replan"}
+            chosen = [a for a in everyone if slots[a] in replanned]
+            final = best
+            if not best.stopped:
+                final = self.quality(t, self.replanning(slots, chosen, [a for a in everyone if a not in chosen]),
+                                     best)
+            plans = self.parts.extract(final, slots)
+            for a in everyone:
+                self.commit(a, t, plans[a], replanned=a in chosen, ground=not best.stopped)
+            self.record.bump("subset", sum(1 for a in existing if a in chosen))
+        self.bound_changes(t, existing, best)
+
+    def bound_changes(self, t: int, existing: List[Agent], best: Outcome) -> None:
+        """Record min-change's bound: the changes beyond its proven lower bound
+        (``changed_lb``), whether the optimum was proven (``changed_proven``)."""
+        changes = sum(1 for a in existing if self.journal.get(a, self.state.plan[a]) != self.state.plan[a])
+        lower = best.lower[0] if best.lower else 0
+        proven = best.proven and not best.stopped
+        if proven:
+            lower = changes
+        metrics = self.record.metrics
+        metrics["changed_gap"] = metrics.get("changed_gap", 0) + max(0, changes - lower)
+        metrics["changed_proven"] = min(metrics.get("changed_proven", 1), int(proven))
+        self.record.all_proven = self.record.all_proven and proven
+        self.record.cut = self.record.cut or best.stopped
+        self.log.add("min_change", t, f"min-change: {changes} existing agents changed, lower bound {lower}"
+                                      f"{' (optimal)' if proven else '; stopped, not proven' if best.stopped else ''}",
+                     sat=True, k=changes)
 
     def retime(self, t: int, new: List[Agent], forced: List[Agent], kept: Sequence[Agent] = ()) -> bool:
         """The retime tier: step 1, else delay the existing agents that the new
@@ -993,6 +1106,8 @@ def solve(inst: Instance, opts: Options, stopper: Stopper, log: EventLog,
     code = EXIT_SOLVED
     try:
         method.run()
+        if method.record.cut:  # min-change kept its best plan so far: the run was stopped
+            raise Stopped()
     except Stopped as stop:  # a signal, the time limit, or clingo out of memory
         method.stopped()
         code = EXIT_MEMORY if isinstance(stop, OutOfMemory) else EXIT_INTERRUPTED
