@@ -1,4 +1,4 @@
-# dmapf -- make setup | run | test | bench | bench-quick | bench-scale | render
+# dmapf -- make setup | run | test | bench | bench-quick | bench-scale | bench-crowded | render
 # Everything installs into .venv; only python3 is needed.
 
 PYTHON ?= python3
