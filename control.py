@@ -746,7 +746,25 @@ class Deviations(Strategies):
 
 
 class Entries(Deviations):
-    """Joiners whose start is occupied (``--on-occupied``): when they enter."""
+    """Presence: when joiners whose start is occupied enter (``--on-occupied``),
+    and leaves an online batch announces for a later time."""
+
+    def announce(self, ev: Event, now: int) -> bool:
+        """An online batch's event that only says agents will leave at a later time:
+        their plans end there at once (a new fixed version from ``now``), and no
+        event is processed at that time, so nothing else is frozen through it."""
+        plans = self.state.plan
+        if ev.time <= now or ev.joins or ev.blocks or ev.retargets or ev.delays or ev.positions or ev.replan \
+                or any(a in plans and min(plans[a]) > ev.time for a in ev.leaves):
+            return False
+        for a in ev.leaves:
+            self.state.end[a] = min(self.state.end[a], ev.time)
+            if a in plans and max(plans[a]) > ev.time:
+                self.parts.commit(a, now, {tt: v for tt, v in plans[a].items() if now <= tt <= ev.time})
+        self.pending.pop(ev.time, None)
+        self.log.add("event", ev.time, f"leave announced for t={ev.time}: {names(ev.leaves)}; "
+                                       f"their plans end there, nothing else changes")
+        return True
 
     def postpone(self, t: int, new: List[Agent]) -> List[Agent]:
         """Move each joiner's entry to the next time its start is free; those that can
@@ -1026,7 +1044,8 @@ class Method(Entries):
         self.pending.update(events)
         for t in sorted(events):
             inst.leaves.update((a, t) for a in events[t].leaves)  # the cost ends there (report._costs)
-            self.process(events[t])
+            if not self.announce(events[t], self.last_event()):  # a later leave freezes nothing
+                self.process(events[t])
         return sorted(events)
 
     def last_event(self) -> int:

@@ -212,3 +212,22 @@ def test_out_of_memory_stops_like_a_signal_with_exit_33(monkeypatch) -> None:
     res, code = app.solve_text(text, Options())
     assert code == 33 and res.status == "interrupted"
     assert validate(load_text(text), res) == []
+
+
+def test_a_leave_announced_online_for_later_freezes_nothing(tmp_path: Path) -> None:
+    """issue 19, class 11: leave(2,9) in a batch ends agent 2's plan at 9 at once,
+    and a later batch may still hold an event at t=3."""
+    inst = tmp_path / "o.lp"
+    inst.write_text(ONLINE)
+    out = tmp_path / "r.lp"
+    stdin = "leave(2,9).\n---\nagent(7). start(7,(1,2)). goal(7,(2,1)). join(7,3).\n---\n"
+    proc = subprocess.run([str(BIN / "dmapf"), str(inst), "--online", "--out", str(out)], input=stdin,
+                          capture_output=True, text=True, timeout=60)
+    answers = proc.stdout.split("---\n")
+    assert "plan(2,9," in answers[1] and "plan(2,10," not in answers[1] and "error" not in answers[1]
+    assert "event_result(3,solved" in answers[2], answers[2]
+    res = read(str(out))
+    two = next(a for a in res.plans if a.number == 2)
+    assert max(res.plans[two]) == 9
+    full = ONLINE + "leave(2,9). agent(7). start(7,(1,2)). goal(7,(2,1)). join(7,3).\n"
+    assert validate(load_text(full), res) == []
