@@ -133,6 +133,7 @@ def of_batch(symbols: Sequence[Symbol], inst: Instance, last: int,
             if v not in inst.adj:
                 raise InputError(f"agent({a}): {v} is not a vertex")
     events: Dict[int, Event] = {}
+    leaves = {s.arguments[0]: s for s in symbols if s.name == "leave" and len(s.arguments) == 2}
     for sym in symbols:
         if sym.name in AGENT_SIGNATURES:
             continue
@@ -158,7 +159,7 @@ def of_batch(symbols: Sequence[Symbol], inst: Instance, last: int,
                 raise InputError(f"{sym}: a second join/2 of agent {agent} (it joins once, "
                                  f"at t={fresh.joins[agent]})")
             fresh.joins[agent] = when.number
-        problem = _deviation_problem(sym, inst)
+        problem = _deviation_problem(sym, inst) or _leave_problem(sym, inst, leaves)
         if problem:
             raise InputError(f"{sym}: {problem}")
         add_fact(events, sym)
@@ -166,6 +167,19 @@ def of_batch(symbols: Sequence[Symbol], inst: Instance, last: int,
         if a not in fresh.joins:
             raise InputError(f"agent({a}): a new agent needs join/2")
     return fresh, events
+
+
+def _leave_problem(sym: Symbol, inst: Instance, leaves: Dict[Agent, Symbol]) -> str:
+    """A second leave of an agent, or a delay or position at or after its leave ('' if none)."""
+    agent = sym.arguments[0]
+    if sym.name == "leave" and (agent in inst.leaves or leaves.get(agent) != sym):
+        first = f"leave({agent},{inst.leaves[agent]})" if agent in inst.leaves else str(leaves[agent])
+        return f"a second leave/2 of agent {agent} (it leaves once: {first})"
+    left = inst.leaves.get(agent, leaves[agent].arguments[1].number if agent in leaves
+                           and leaves[agent].arguments[1].type == SymbolType.Number else None)
+    if sym.name in ("delay", "position") and left is not None and time_of(sym).number >= left:
+        return f"agent {agent} leaves at t={left}, so nothing can happen to it from then on"
+    return ""
 
 
 def _deviation_problem(sym: Symbol, inst: Instance) -> str:

@@ -16,6 +16,7 @@ examples found so far are kept as regression cases in :data:`REPROS`.
 from __future__ import annotations
 
 import os
+import tempfile
 from typing import Dict, List, Tuple
 
 import pytest
@@ -245,3 +246,59 @@ def test_a_stop_at_any_moment_leaves_a_valid_partial_result(text: str, opts: Dic
     else:
         assert not res.stopped
         check_code(res, code)
+
+
+# -- online batches (issue 19, classes 6 and 11) ------------------------------------------------------
+
+BATCH_BASE = "grid(4,3). makespan(14). agent(1..2). start(1,(0,0)). goal(1,(3,2)). start(2,(3,0)). goal(2,(0,2)).\n"
+
+
+@st.composite
+def batches(draw) -> List[str]:
+    """1-4 online batches of event facts, valid or not: new agents (fresh or
+    existing names), leaves, blocks, retargets, delays, positions, at times
+    that may be before the last event or after the makespan, on cells that
+    may not be vertices, and now and then a rule or a syntax error."""
+    out = []
+    for _ in range(draw(st.integers(1, 4))):
+        facts = []
+        for _ in range(draw(st.integers(1, 3))):
+            kind = draw(st.sampled_from(["join", "leave", "block", "retarget", "delay", "position", "junk"]))
+            a, t = draw(st.integers(1, 6)), draw(st.integers(0, 16))
+            x, y = draw(st.integers(0, 4)), draw(st.integers(0, 3))
+            gx, gy = draw(st.integers(0, 3)), draw(st.integers(0, 2))
+            facts.append({
+                "join": f"agent({a}). start({a},({x},{y})). goal({a},({gx},{gy})). join({a},{t}).",
+                "leave": f"leave({a},{t}).", "block": f"block(({x},{y}),{t}).",
+                "retarget": f"retarget({a},({gx},{gy}),{t}).", "delay": f"delay({a},{t},{draw(st.integers(1, 2))}).",
+                "position": f"position({a},({x},{y}),{t}).",
+                "junk": draw(st.sampled_from(["p :- q.", "#const k=1.", "agent(9", "join(3,a)."])),
+            }[kind])
+        out.append(" ".join(facts))
+    return out
+
+
+@SETTINGS
+@given(lines=batches())
+def test_online_batches_are_refused_cleanly_or_applied_validly(lines: List[str]) -> None:
+    """Every answer is either an error with the state unchanged, or an update;
+    the final result, against the instance plus the accepted batches, is valid."""
+    import io
+    from dmapf.online import ONLINE_MARKER, online_session
+    stdin = [f"{line}\n{ONLINE_MARKER}\n" for line in lines]
+    out = io.StringIO()
+    with tempfile.TemporaryDirectory() as tmp:
+        result = os.path.join(tmp, "r.lp")
+        code = online_session(load_text(BATCH_BASE), Options(online=True, out=result), Stopper(), None,
+                              "".join(stdin).splitlines(keepends=True), out)
+        assert code in (10, 20), code
+        answers = out.getvalue().split(ONLINE_MARKER + "\n")[1:-1]
+        assert len(answers) == len(lines)
+        accepted = "".join(line + "\n" for line, answer in zip(lines, answers) if "error(" not in answer)
+        for answer in answers:
+            if "error(" in answer:
+                assert "state(unchanged)." in answer or "state(changed)." in answer, answer
+        from dmapf.result import read
+        res = read(result)
+        problems = validate(load_text(BATCH_BASE + accepted), res)
+        assert problems == [], "\n".join(problems) + "\n" + "\n".join(lines)
