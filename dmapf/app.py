@@ -288,6 +288,7 @@ class DmapfApp(clingo.application.Application):
         """Check the options and the input, run the method, print and write the result."""
         self.started = True
         install_signals(self.stopper)  # again: clingo_main installed its own handlers
+        self.stopper.idle = True  # reading and checking: nothing to keep, a signal stops at once
         try:
             refuse(ctl)
             opts = options_from(self.values, {k: f.flag for k, f in self.flags.items()}, self.limit)
@@ -297,6 +298,13 @@ class DmapfApp(clingo.application.Application):
         except InputError as err:
             stderr(f"dmapf: invalid input: {err}")
             return
+        except Stopped:
+            stderr("dmapf: stopped while reading and checking the instance: nothing was planned, "
+                   "no result written")
+            self.code = EXIT_INTERRUPTED
+            return
+        finally:
+            self.stopper.idle = False
         stopper = self.stopper
         stopper.limit(opts.time_limit)
         if opts.online:

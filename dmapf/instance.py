@@ -22,7 +22,7 @@ from .result import ResultSyntaxError, decode
 EXIT_INVALID = 65
 
 #: bounds checked before anything is expanded (README "Instance contract")
-MAX_CELLS = 4_000_000
+MAX_CELLS = 1_048_576
 MAX_MAKESPAN = 100_000
 #: clingo's integers are 32-bit: a larger literal would silently wrap
 _BIG_INT = re.compile(r"(?<![A-Za-z0-9_'])-?[0-9]{10,}")

@@ -123,3 +123,18 @@ def test_clingo_main_lp_stops_with_exit_1_and_a_valid_result(tmp_path: Path) -> 
     _, err = proc.communicate(timeout=BOUND)
     assert proc.returncode == 1 and "Traceback" not in err, err[-2000:]
     check_interrupted(out)
+
+
+def test_a_signal_while_reading_a_large_instance_stops_at_once(tmp_path: Path) -> None:
+    """issue 19, class 2: reading and checking a 1000x1000 grid takes many
+    seconds; a signal then ends the run at once (exit 1, nothing planned, no result)."""
+    inst = tmp_path / "big.lp"
+    inst.write_text("grid(1000,1000). makespan(3). agent(1). start(1,(0,0)). goal(1,(1,1)).\n")
+    out = tmp_path / "r.lp"
+    proc = subprocess.Popen([DMAPF, str(inst), "--out", str(out)], cwd=ROOT, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    time.sleep(1.5)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=BOUND)
+    assert proc.returncode == 1 and "stopped while reading" in err and "Traceback" not in err, err
+    assert not out.exists()
