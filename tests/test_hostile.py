@@ -85,7 +85,7 @@ def test_bytes_that_are_not_utf8_are_named(tmp_path: Path, data: bytes, says: st
 @pytest.mark.parametrize("text, says", [
     ("grid(4,4). makespan(99999999999999). agent(1). start(1,(0,0)). goal(1,(1,1)).", "99999999999999 does not fit"),
     ("grid(4294967300,4). makespan(5). agent(1). start(1,(0,0)). goal(1,(1,1)).", "4294967300 does not fit"),
-    ("grid(3000,3000). makespan(5). agent(1). start(1,(0,0)). goal(1,(1,1)).", "grid(3000,3000): more than 4000000 cells"),
+    ("grid(3000,3000). makespan(5). agent(1). start(1,(0,0)). goal(1,(1,1)).", "grid(3000,3000): more than 1048576 cells"),
     ("grid(4,4). makespan(200000). agent(1). start(1,(0,0)). goal(1,(1,1)).", "makespan(200000): above 100000"),
 ], ids=["wrapping-makespan", "wrapping-grid", "huge-grid", "huge-makespan"])
 def test_numbers_that_do_not_fit_are_refused(tmp_path: Path, text: str, says: str) -> None:
