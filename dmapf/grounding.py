@@ -10,6 +10,7 @@ honoured while clasp searches.  A rebuild of the Control is simply a new
 """
 from __future__ import annotations
 
+import contextlib
 import os
 import time
 from dataclasses import dataclass, field
@@ -41,6 +42,21 @@ def out_of_memory(err: BaseException) -> bool:
     """Whether an error is clingo (or Python) running out of memory."""
     return isinstance(err, MemoryError) or any(
         text in str(err) for text in ("bad_alloc", "Resource temporarily unavailable", "out of memory"))
+
+
+@contextlib.contextmanager
+def clingo_call(stopper: "Stopper") -> Iterator[None]:
+    """Around a grounding or solve call: clingo out of memory is :class:`OutOfMemory`,
+    and clingo's own signal handler interrupting the call is a stop."""
+    try:
+        yield
+    except (MemoryError, RuntimeError) as err:
+        if out_of_memory(err):
+            raise OutOfMemory(str(err)) from None
+        if "stopped by signal" not in str(err):
+            raise
+        stopper.flag = True
+        raise Stopped() from None
 
 
 class Stopper:
@@ -207,13 +223,9 @@ class Grounder:
         number = self.nparts
         name = f"data_{number}"
         self.nparts += 1
-        try:
+        with clingo_call(self.stopper):
             self.ctl.add(name, [], facts)
             self.ctl.ground([(name, [])] + list(parts))
-        except (MemoryError, RuntimeError) as err:
-            if out_of_memory(err):
-                raise OutOfMemory(str(err)) from None
-            raise
         if self.theory is not None:
             self.theory.prepare(self.ctl)
         self.ground_ms += int((time.monotonic() - started) * 1000)
@@ -285,20 +297,13 @@ class Grounder:
 
         started = time.monotonic()
         self.solve_calls += 1
-        try:
+        with clingo_call(self.stopper):
             with self.ctl.solve(assumptions=list(assumptions), on_model=on_model, async_=True) as handle:
                 while not handle.wait(0.05):
                     if self.stopper.requested():
                         handle.cancel()
                         break
                 res = handle.get()
-        except (MemoryError, RuntimeError) as err:
-            if out_of_memory(err):
-                raise OutOfMemory(str(err)) from None
-            if "stopped by signal" not in str(err):
-                raise
-            self.stopper.flag = True  # clingo's own signal handler interrupted the call
-            raise Stopped() from None
         self.solve_ms += int((time.monotonic() - started) * 1000)
         if res.interrupted and self.stopper.requested():
             if not anytime:

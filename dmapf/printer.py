@@ -50,31 +50,30 @@ class Printer:
     def __init__(self, outf: int = 0, quiet: bool = False, stats: bool = False,
                  out: TextIO = sys.stdout, err: TextIO = sys.stderr) -> None:
         self.outf, self.quiet, self.stats, self.out, self.err = outf, quiet, stats, out, err
-        self.word = "UNKNOWN"
 
     def final(self, res: Result, files: Sequence[str], stats: Dict[str, Any], proven: bool = False) -> None:
         """Print the result of a run on ``files`` (``proven``: exit 30, every optimisation proven)."""
-        self.word = "OPTIMUM FOUND" if proven and res.status == "solved" else RESULT.get(res.status, "UNKNOWN")
+        word = "OPTIMUM FOUND" if proven and res.status == "solved" else RESULT.get(res.status, "UNKNOWN")
         if self.outf == 2:
-            print(json.dumps(self.document(res, files, stats), indent=2), file=self.out, flush=True)
+            print(json.dumps(self.document(res, files, stats, word), indent=2), file=self.out, flush=True)
             print(summary(res), file=self.err, flush=True)
         elif self.outf == 3:
             print(summary(res), file=self.err, flush=True)
         else:
-            print("\n".join(self.text(res, files, stats)), file=self.out, flush=True)
+            print("\n".join(self.text(res, files, stats, word)), file=self.out, flush=True)
 
     def header(self) -> str:
         """The first line, as clingo prints its own."""
         return f"dmapf version {__version__} (clingo version {clingo.__version__})"
 
-    def text(self, res: Result, files: Sequence[str], stats: Dict[str, Any]) -> List[str]:
+    def text(self, res: Result, files: Sequence[str], stats: Dict[str, Any], word: str) -> List[str]:
         """clingo's text frame around the plan table."""
         m = res.metrics
         lines = [self.header(), f"Reading from {files[0] if files else 'stdin'}{' ...' if len(files) > 1 else ''}",
                  "Solving..."]
         if not self.quiet:
             lines += ["Answer: 1"] + table(res)
-        lines += [summary(res), self.word, "",
+        lines += [summary(res), word, "",
                   f"Models       : {1 if res.plans else 0}",
                   f"Calls        : {m.get('solve_calls', 0)}",
                   f"Time         : {_seconds(m.get('time_ms')):.3f}s (Grounding: {_seconds(m.get('ground_ms')):.3f}s"
@@ -83,13 +82,13 @@ class Printer:
             lines += stats_lines(stats)
         return lines
 
-    def document(self, res: Result, files: Sequence[str], stats: Dict[str, Any]) -> Dict[str, Any]:
+    def document(self, res: Result, files: Sequence[str], stats: Dict[str, Any], word: str) -> Dict[str, Any]:
         """clingo's JSON object; the last witness is the whole result contract."""
         m = res.metrics
         witness: Dict[str, Any] = {} if self.quiet else {"Value": [str(s) for s in res.symbols()]}
         doc: Dict[str, Any] = {
             "Solver": self.header(), "Input": list(files), "Call": [{"Witnesses": [witness]}],
-            "Result": self.word,
+            "Result": word,
             "Models": {"Number": 1 if res.plans else 0, "More": "no"},
             "Calls": m.get("solve_calls", 0),
             "Time": {"Total": _seconds(m.get("time_ms")), "Grounding": _seconds(m.get("ground_ms")),
