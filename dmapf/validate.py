@@ -102,31 +102,34 @@ def _deviation_problems(inst: Instance, res: Result) -> List[str]:
     """What ``delay/3`` and ``position/3`` say holds: the delayed agent stays where it
     is at T through T+D (as far as its plan goes: an unreachable one may stop at
     T), the displaced agent is at V at T; both are on the map then."""
-    problems = []
+    problems: List[str] = []
     for agent, time, steps in inst.delays:
-        plan = res.plans.get(agent, {})
         fact = f"delay({agent},{time},{steps})"
-        if agent in res.stopped and plan and time >= max(plan):
-            continue  # the run stopped before this event
-        if time not in plan:
-            if agent not in res.unplaced:
-                problems.append(f"{fact}: agent {agent} is not on the map at t={time}")
-            continue
-        for t in range(time + 1, time + steps + 1):
+        plan = _on_map(res, agent, time, fact, problems)
+        for t in range(time + 1, time + steps + 1) if plan else ():
             if t in plan and plan[t] != plan[time]:
                 problems.append(f"{fact}: agent {agent} is at {plan[t]} at t={t}, not held at {plan[time]}")
                 break
     for agent, vertex, time in inst.positions:
-        plan = res.plans.get(agent, {})
         fact = f"position({agent},{vertex},{time})"
-        if agent in res.stopped and plan and time >= max(plan):
-            continue  # the run stopped before this event
-        if time not in plan:
-            if agent not in res.unplaced:
-                problems.append(f"{fact}: agent {agent} is not on the map at t={time}")
-        elif plan[time] != vertex:
+        plan = _on_map(res, agent, time, fact, problems)
+        if plan and plan[time] != vertex:
             problems.append(f"{fact}: agent {agent} is at {plan[time]} at t={time}")
     return problems
+
+
+def _on_map(res: Result, agent: Agent, time: int, fact: str, problems: List[str]) -> Plan:
+    """The plan an execution event at ``time`` is checked against: empty when the run
+    stopped before the event (``stopped/1``) or the agent is ``unplaced``; an agent
+    that is not on the map at ``time`` otherwise is a problem."""
+    plan = res.plans.get(agent, {})
+    if agent in res.stopped and plan and time >= max(plan):
+        return {}  # the run stopped before this event
+    if time not in plan:
+        if agent not in res.unplaced:
+            problems.append(f"{fact}: agent {agent} is not on the map at t={time}")
+        return {}
+    return plan
 
 
 def event_times(inst: Instance) -> Set[int]:
