@@ -52,9 +52,11 @@ bench-quick: setup
 	$(BIN)/dmapf-bench run --quick --out bench-results/quick.csv --plot bench-results/quick.png
 
 # issue 14: MovingAI maps with hundreds of agents; needs ../shared/benchmarks; LaCAM3 side by side if $LACAM3 is set;
-# --stagger-arrivals: the online streams repeat a start cell at one time, which dmapf refuses (column arrivals_delayed)
+# resumable CSV; SCALE_ROWS to narrow it, SCALE_LIMIT seconds per row
+SCALE_LIMIT ?= 600
 bench-scale: setup
-	$(BIN)/dmapf-bench-scale --out bench-results/scale.csv --plot bench-results/scale.png --stagger-arrivals
+	$(BIN)/dmapf-bench-scale --limit $(SCALE_LIMIT) $(if $(SCALE_ROWS),--rows '$(SCALE_ROWS)') \
+		--out bench-results/scale.csv --plot bench-results/scale.png
 
 # issue 16: the crowded regime (dense grids, the seed-like family, the warehouse with joiners);
 # resumable CSV; instances cached in bench-results/crowded-instances; CROWDED_ROWS/CROWDED_LIMIT to narrow it

@@ -51,6 +51,12 @@ Assumptions = List[Tuple[Symbol, bool]]
 #: or when more than REBUILD_DEAD exist beyond four per agent still moving
 REBUILD_PARTS = 300
 REBUILD_DEAD = 12
+#: ... or when the released slots and dropped plan versions hold more than this
+#: many positions and three times the cells of the current plans: clasp keeps
+#: their variables, and every solve call pays about 0.15 us for each of the
+#: some six per position (measured: an empty solve call took 415 ms with the
+#: dead weight of 48 warehouse agents, 0.4 ms after a rebuild)
+REBUILD_DEAD_WEIGHT = 20000
 #: how often an event retries with its joiners entering later (``--on-occupied wait``)
 ENTRY_RETRIES = 4
 
@@ -97,6 +103,43 @@ class Base:
                             like=self.settings)
         self._ctl = None  # a rebuild makes a new Control with the same clingo settings
         return Parts(grounder, self.state, vanish=self.opts.on_goal == "vanish")
+
+    def worth_rebuilding(self, t: int) -> bool:
+        """Whether the Control carries so many parts nobody can use any more
+        (agents that left, vanished or arrived; slots of finished events, also
+        between the batches of the initial team) that a fresh one is cheaper."""
+        size = self.parts.size
+        if size > REBUILD_PARTS:
+            return True
+        if self.parts.dead > REBUILD_DEAD_WEIGHT and self.parts.dead > 3 * self.parts.live:
+            return True
+        moving = sum(1 for cells in self.state.plan.values() if cells and max(cells) > t)
+        return size > 4 * moving + REBUILD_DEAD
+
+    def rebuild(self, t: int) -> None:
+        """Start a fresh Control from the frozen state at ``t``.
+
+        clingo never frees ground atoms, so over a long stream every solve
+        call would carry all earlier slots.  When too many slots and plan
+        versions exist (:meth:`worth_rebuilding`), the Control is rebuilt from the graph
+        and the current plans (as fixed plan versions); this counts as one
+        Control for the contract.
+        """
+        g = self.parts.g
+        for key, value in (("ground_ms", g.ground_ms), ("solve_ms", g.solve_ms), ("solve_calls", g.solve_calls)):
+            self.spent[key] += value
+        self.spent_stats = add_up(self.spent_stats, g.statistics())
+        self.settings = settings(g.ctl)
+        del g
+        self.parts = self.fresh_parts()  # the old Control is freed here
+        release_memory()
+        for a in sorted(self.state.plan):
+            future = {tt: v for tt, v in self.state.plan[a].items() if tt >= t}
+            if future:
+                self.parts.commit(a, t, future)
+        self.record.metrics["rebuilds"] += 1
+        self.log.add("rebuild", t, f"t={t}: rebuilt the Control from the frozen state "
+                                   f"({len(self.parts.holds)} plans)")
 
     def first_bound(self) -> Bound:
         """The detour bound every event starts with."""
@@ -584,6 +627,8 @@ class Strategies(Steps):
         self.record.all_proven = False  # neither the horizon nor the soc is proven
         size = max(1, self.opts.batch)
         for i in range(0, len(team), size):
+            if i and self.worth_rebuilding(0):
+                self.rebuild(0)
             if not self.insert(team[i:i + size], i):
                 self.log.add("batch", 0, "initial team: a batch cannot be inserted; planning everyone jointly")
                 self.plain(team)
@@ -975,40 +1020,6 @@ class Method(Entries):
                                 f"and {len(self.parts.holds)} plan versions grounded so far, ground "
                                 f"{self.spent['ground_ms'] + g.ground_ms} ms, solve "
                                 f"{self.spent['solve_ms'] + g.solve_ms} ms")
-
-    def worth_rebuilding(self, t: int) -> bool:
-        """Whether the Control carries so many parts nobody can use any more
-        (agents that left, vanished or arrived) that a fresh one is cheaper."""
-        size = self.parts.size
-        if size > REBUILD_PARTS:
-            return True
-        moving = sum(1 for cells in self.state.plan.values() if cells and max(cells) > t)
-        return size > 4 * moving + REBUILD_DEAD
-
-    def rebuild(self, t: int) -> None:
-        """Start a fresh Control from the frozen state at ``t``.
-
-        clingo never frees ground atoms, so over a long stream every solve
-        call would carry all earlier slots.  When too many slots and plan
-        versions exist (:meth:`worth_rebuilding`), the Control is rebuilt from the graph
-        and the current plans (as fixed plan versions); this counts as one
-        Control for the contract.
-        """
-        g = self.parts.g
-        for key, value in (("ground_ms", g.ground_ms), ("solve_ms", g.solve_ms), ("solve_calls", g.solve_calls)):
-            self.spent[key] += value
-        self.spent_stats = add_up(self.spent_stats, g.statistics())
-        self.settings = settings(g.ctl)
-        del g
-        self.parts = self.fresh_parts()  # the old Control is freed here
-        release_memory()
-        for a in sorted(self.state.plan):
-            future = {tt: v for tt, v in self.state.plan[a].items() if tt >= t}
-            if future:
-                self.parts.commit(a, t, future)
-        self.record.metrics["rebuilds"] += 1
-        self.log.add("rebuild", t, f"t={t}: rebuilt the Control from the frozen state "
-                                   f"({len(self.parts.holds)} plans)")
 
     # -- the whole run ---------------------------------------------------------------------
     def run(self) -> None:

@@ -23,10 +23,9 @@ only by a ``--rows`` pattern that starts with ``tiny``.
 
 Each dmapf child runs under ``ulimit -v`` (``--memory-limit``, default 8 GB;
 status ``memory-limit``).  The Online-MAPF streams repeat tasks, so two
-agents may appear on one cell at one time, which dmapf refuses as invalid
-input (exit 65); ``--stagger-arrivals`` (``make bench-scale`` uses it)
-delays such an arrival to the next free step and counts the moves in the
-column ``arrivals_delayed``.  Besides the CSV, the run writes a markdown
+agents may appear on one cell at one time: the later one waits at the
+entrance (``--on-occupied wait``, the default), and the column
+``entry_wait`` sums those waits.  Besides the CSV, the run writes a markdown
 table (``.md``) and, per row, the instance (``scale-instances/``), the
 result, its per-event times and the child's output (``scale-runs/``).
 """
@@ -60,7 +59,7 @@ COLUMNS = ["row", "agents", "joining", "time_s", "peak_rss_mb", "events", "event
            "changed_median", "changed_max", "soc", "soc_lb", "soc_ratio", "status", "exit", "valid",
            "lacam3_time_s", "lacam3_soc", "ratio",
            # beyond the brief's columns
-           "kind", "solver_s", "unplaced", "violations", "arrivals_delayed", "lacam3_soc_lb", "lacam3_rss_mb",
+           "kind", "solver_s", "unplaced", "violations", "entry_wait", "lacam3_soc_lb", "lacam3_rss_mb",
            "lacam3_status",
            # provenance
            "dmapf_version", "git_commit", "limit_s", "memory_limit_mb", "date"]
@@ -149,14 +148,9 @@ def data_problem(data: str, rows: Sequence[ScaleRow]) -> Optional[str]:
 
 # -- instances ---------------------------------------------------------------------
 
-def ensure_instance(row: ScaleRow, data: str, directory: str, stagger: bool = False) -> str:
-    """The row's instance, imported with :func:`dmapf.importers.movingai_instance` if not cached.
-
-    With ``stagger`` (stream rows only) the import is passed through
-    :func:`stagger_arrivals` and cached under its own name.
-    """
-    stagger = stagger and row.kind == "stream"
-    path = os.path.join(directory, f"{row.id}{'.staggered' if stagger else ''}.lp")
+def ensure_instance(row: ScaleRow, data: str, directory: str) -> str:
+    """The row's instance, imported with :func:`dmapf.importers.movingai_instance` if not cached."""
+    path = os.path.join(directory, f"{row.id}.lp")
     if os.path.exists(path):
         return path
     from dmapf.importers import movingai_instance
@@ -164,58 +158,12 @@ def ensure_instance(row: ScaleRow, data: str, directory: str, stagger: bool = Fa
     os.makedirs(directory, exist_ok=True)
     text = movingai_instance(os.path.join(data, row.map), os.path.join(data, row.scen), row.agents,
                              new=row.new, join_time=row.join_time)
-    if stagger:
-        text = stagger_arrivals(text)
     handle, tmp = tempfile.mkstemp(prefix=".import-", suffix=".lp", dir=directory)
     with os.fdopen(handle, "w") as out:
         out.write(text)
     os.chmod(tmp, 0o644)
     os.replace(tmp, path)
     return path
-
-
-START = re.compile(r"^start\((\d+),(\(\d+,\d+\))\)\.")
-JOIN = re.compile(r"^join\((\d+),(\d+)\)\.$")
-STAGGER_NOTE = "% bench-scale --stagger-arrivals: "
-
-
-def stagger_arrivals(text: str) -> str:
-    """Delay each arrival that shares its start cell and time with an earlier agent by whole steps.
-
-    The Online-MAPF streams repeat tasks, so two agents may appear on one
-    cell at one time, which dmapf refuses (exit 65).  In agent order, such an
-    agent's ``join/2`` time moves to the first later step at which no earlier
-    agent appears there; a header line lists the moves (an opt-in deviation
-    from the published stream).
-    """
-    lines = text.splitlines()
-    starts = {int(m.group(1)): m.group(2) for m in map(START.match, lines) if m}
-    joins = {int(m.group(1)): int(m.group(2)) for m in map(JOIN.match, lines) if m}
-    taken: set = set()
-    moved: Dict[int, int] = {}
-    for agent in sorted(starts):
-        t = joins.get(agent, 0)
-        while (starts[agent], t) in taken:
-            t += 1
-        taken.add((starts[agent], t))
-        if t != joins.get(agent, 0):
-            moved[agent] = t
-    out = [f"join({m.group(1)},{moved.get(int(m.group(1)), int(m.group(2)))})." if m else line
-           for line, m in zip(lines, map(JOIN.match, lines))]
-    out += [f"join({a},{t})." for a, t in sorted(moved.items()) if a not in joins]
-    if moved:
-        note = ", ".join(f"{a}: {joins.get(a, 0)}->{t}" for a, t in sorted(moved.items()))
-        out.insert(0, f"{STAGGER_NOTE}{len(moved)} arrivals delayed ({note})")
-    return "\n".join(out) + "\n"
-
-
-def count_staggered(instance: str) -> int:
-    """How many arrivals :func:`stagger_arrivals` delayed in an instance file."""
-    with open(instance) as handle:
-        for line in handle:
-            if line.startswith(STAGGER_NOTE):
-                return int(line[len(STAGGER_NOTE):].split()[0])
-    return 0
 
 
 def count_joins(instance: str) -> int:
@@ -273,7 +221,7 @@ def result_columns(row: ScaleRow, instance: str, result: str, base: str) -> Dict
     rec = {"status": res.status, "valid": "N" if problems else "Y",  # type: ignore[attr-defined]
            "violations": str(len(problems))}
     rec.update(event_columns(events))
-    for key in ("soc", "soc_lb", "unplaced"):
+    for key in ("soc", "soc_lb", "unplaced", "entry_wait"):
         if key in m:
             rec[key] = str(m[key])
     if m.get("soc_lb"):
@@ -396,15 +344,13 @@ def _log(message: str) -> None:
 
 
 def run_row(row: ScaleRow, data: str, limit: float, out_dir: str, cmd: Sequence[str],
-            lacam3: Optional[str], stagger: bool = False, memory_mb: int = DEFAULT_MEMORY_MB) -> Dict[str, str]:
+            lacam3: Optional[str], memory_mb: int = DEFAULT_MEMORY_MB) -> Dict[str, str]:
     """Import, run, validate (and LaCAM3 for a plain row): the row's CSV record."""
-    instance = ensure_instance(row, data, os.path.join(out_dir, "scale-instances"), stagger)
+    instance = ensure_instance(row, data, os.path.join(out_dir, "scale-instances"))
     workdir = os.path.join(out_dir, "scale-runs")
     os.makedirs(workdir, exist_ok=True)
     rec: Dict[str, str] = {c: "" for c in COLUMNS}
     rec.update(row=row.id, kind=row.kind, agents=str(row.agents), joining=str(count_joins(instance)))
-    if stagger and row.kind == "stream":
-        rec["arrivals_delayed"] = str(count_staggered(instance))
     rec.update(provenance(limit))
     rec.update(run_dmapf(row, instance, limit, workdir, cmd, memory_mb))
     if lacam3 and row.kind == "plain":
@@ -446,7 +392,7 @@ def sweep(rows: Sequence[ScaleRow], ns: argparse.Namespace) -> List[str]:
     for i, row in enumerate(todo, start=1):
         _log(f"[{i}/{len(todo)}] {row.id} ...")
         try:
-            rec = run_row(row, ns.data, ns.limit, out_dir, cmd, lacam3, ns.stagger_arrivals, ns.memory_limit)
+            rec = run_row(row, ns.data, ns.limit, out_dir, cmd, lacam3, ns.memory_limit)
         except Exception as err:  # an import that fails: report it and go on
             _log(f"[{i}/{len(todo)}] {row.id}: cannot import: {type(err).__name__}: {err}")
             failed.append(row.id)
@@ -465,7 +411,7 @@ def sweep(rows: Sequence[ScaleRow], ns: argparse.Namespace) -> List[str]:
 
 REPORT_COLUMNS = ["row", "agents", "joining", "time_s", "peak_rss_mb", "events", "event_median_ms", "event_max_ms",
                   "changed_median", "changed_max", "soc", "soc_lb", "soc_ratio", "status", "exit", "valid",
-                  "lacam3_time_s", "lacam3_soc", "ratio", "unplaced", "arrivals_delayed", "git_commit"]
+                  "lacam3_time_s", "lacam3_soc", "ratio", "unplaced", "entry_wait", "git_commit"]
 
 
 def format_table(records: Sequence[Mapping[str, str]], rows: Optional[Sequence[ScaleRow]] = None) -> str:
@@ -592,9 +538,6 @@ def parser() -> argparse.ArgumentParser:
                     help="address-space cap of each dmapf child (ulimit -v; 0: none); status memory-limit")
     ap.add_argument("--force", action="store_true", help="rerun rows already in --out")
     ap.add_argument("--data", default=DEFAULT_DATA, help="the third-party benchmark folder (movingai/, online/)")
-    ap.add_argument("--stagger-arrivals", action="store_true",
-                    help="stream rows: delay an arrival whose start cell and time an earlier agent already has "
-                         "(dmapf refuses such streams, exit 65) to the next free step; column arrivals_delayed")
     ap.add_argument("--list", action="store_true", help="list the rows and exit")
     return ap
 

@@ -67,6 +67,9 @@ class Parts:
         #: the current event time: chain entries before it are never joined again
         self.now = 0
         self._str: Dict[Symbol, str] = {}
+        #: positions of released slots and cells of dropped plan versions: what
+        #: every later solve call still carries (clasp never frees variables)
+        self.dead = 0
 
     def s(self, sym: Symbol) -> str:
         """``str(sym)``, cached (vertex terms are printed many times)."""
@@ -74,6 +77,11 @@ class Parts:
         if text is None:
             text = self._str[sym] = str(sym)
         return text
+
+    @property
+    def live(self) -> int:
+        """Cells of the plan versions agents follow (what a rebuild grounds again)."""
+        return sum(len(self.holds[j][1]) for j in self.version.values())
 
     @property
     def size(self) -> int:
@@ -173,7 +181,9 @@ class Parts:
     def drop_version(self, agent: Agent) -> None:
         """The agent follows no plan version any more (it left, or stopped)."""
         if agent in self.version:
-            self.g.release(ext("fixed", self.version.pop(agent)))
+            j = self.version.pop(agent)
+            self.dead += len(self.holds[j][1])
+            self.g.release(ext("fixed", j))
 
     # -- links, budgets, horizons ----------------------------------------------
     def _keep(self, p: int, j: int) -> Symbol:
@@ -298,6 +308,8 @@ class Parts:
         """
         for slot in self.slots:
             if slot.t0 <= t:
+                if ext("candidate", slot.id) in self.g.externals:
+                    self.dead += slot.positions
                 self.g.release(ext("candidate", slot.id))
                 self.g.release(ext("penalize", slot.id))
         self._slot_cache = {k: p for k, p in self._slot_cache.items() if self.slots[p].t0 > t}

@@ -81,6 +81,7 @@ def test_tiny_rows_are_valid_and_resume_skips_them(tmp_path: Path) -> None:
     plain, stream = recs["tiny-random-32-32-10-5"], recs["tiny-online-random-32-32-20-5"]
     assert (plain["lacam3_soc"], plain["lacam3_time_s"], plain["lacam3_status"]) == ("100", "0.007", "solved")
     assert plain["ratio"] and stream["lacam3_soc"] == "" and stream["joining"] == "5"
+    assert plain["entry_wait"] == "0" and stream["entry_wait"].isdigit()
     argv = (tmp_path / "scale-runs" / "tiny-random-32-32-10-5.lacam3.txt.argv").read_text().split()
     assert argv[argv.index("-N") + 1] == "5" and "--no-star" in argv
     assert (tmp_path / "scale.png").stat().st_size > 0
@@ -105,16 +106,3 @@ def test_row_selection_keeps_test_rows_out_of_the_default() -> None:
     assert [r.id for r in bench_scale.choose_rows("*-100")] == ["warehouse-100", "random-32-32-10-100"]
     assert [r.id for r in bench_scale.choose_rows("tiny-random-*")] == ["tiny-random-32-32-10-5",
                                                                          "tiny-random-32-32-10-5+2"]
-
-
-def test_stagger_arrivals_delays_only_repeated_start_cells() -> None:
-    """Agents 2 and 3 share agent 1's cell and time: to t=6 and t=7; agent 5 (t=0, no join fact) to t=1."""
-    text = ("% header\n#program base.\nagent(1..5).\n"
-            "start(1,(0,0)). goal(1,(1,1)).\nstart(2,(0,0)). goal(2,(2,2)).\nstart(3,(0,0)). goal(3,(1,2)).\n"
-            "start(4,(3,3)). goal(4,(0,1)).\nstart(5,(3,3)). goal(5,(0,2)).\n"
-            "join(1,5).\njoin(2,5).\njoin(3,6).\njoin(4,0).\nmakespan(9).\n")
-    out = bench_scale.stagger_arrivals(text).splitlines()
-    assert out[0].startswith(bench_scale.STAGGER_NOTE + "3 arrivals delayed")
-    joins = [line for line in out if line.startswith("join(")]
-    assert joins == ["join(1,5).", "join(2,6).", "join(3,7).", "join(4,0).", "join(5,1)."]
-    assert bench_scale.stagger_arrivals("\n".join(out) + "\n").splitlines() == out

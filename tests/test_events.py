@@ -337,3 +337,24 @@ def test_online_mode(tmp_path) -> None:
     assert proc.returncode in (SOLVED, OPTIMAL), proc.stderr
     res = read(str(out))
     assert validate(load_text(JOIN3), res) == []
+
+
+# -- rebuilding the Control -------------------------------------------------------------------
+
+@pytest.mark.parametrize("seed", range(6))
+def test_rebuilding_before_every_batch_and_event_changes_no_plan(seed: int, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A rebuild (a fresh Control from the frozen plans) loses nothing: with the
+    thresholds below zero it happens before every batch of the initial team
+    and before every event, every result stays valid, and the status is the
+    default run's (plans may differ where costs tie: a fresh solver searches
+    afresh)."""
+    text, on_goal = random_stream(seed)
+    try:
+        plain, _ = solve_and_validate(text, on_goal=on_goal, batch=1)
+    except InputError:
+        return
+    monkeypatch.setattr(control, "REBUILD_DEAD_WEIGHT", -1)
+    monkeypatch.setattr(control, "REBUILD_DEAD", -10 ** 6)
+    rebuilt, _ = solve_and_validate(text, on_goal=on_goal, batch=1)
+    assert rebuilt.metrics["rebuilds"] >= len(rebuilt.events) - 1 + (len(load_text(text).agents) > 1)
+    assert rebuilt.status == plain.status
