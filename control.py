@@ -335,10 +335,13 @@ class Steps(Base):
         if not moved:
             return
         agents = list(initial) + moved
-        slots = self.slots_for(initial, t)
-        wide, self.bound = self.bound, self.first_bound()  # the changed agents' slots of the first bound
+        # every slot of the first bound (a window always holds its agent's current
+        # plan): mostly those of step 1 and 3c again, where the event's bound
+        # would ground them anew (measured: 20 joiners into 100 on
+        # random-32-32-10, the settle step took 6.0 s with them, 0.6 s without)
+        wide, self.bound = self.bound, self.first_bound()
         try:
-            slots.update(self.slots_for(moved, t))
+            slots = self.slots_for(agents, t)
         finally:
             self.bound = wide
         self.parts.activate(slots, [a for a in self.state.present(t) if a not in agents], origin=True)

@@ -338,13 +338,10 @@ def run_child(cmd: Sequence[str], kill_after: float, stdout_path: str, stderr_pa
 def validate_files(instance: str, result_path: str, on_goal: str = "stay",
                    horizon: str = "absolute") -> Tuple[object, List[str]]:
     """Read a result and validate it against its instance (as dmapf-validate does)."""
-    from dmapf.checks import check
-    from dmapf.instance import load
     from dmapf.result import read
-    from dmapf.validate import validate
+    from dmapf.validate import load_instance, validate
 
-    inst = load([instance])
-    check(inst, on_goal=on_goal, horizon=horizon, repair=True)
+    inst = load_instance([instance], on_goal, horizon)
     res = read(result_path)
     return res, validate(inst, res, on_goal=on_goal, horizon=horizon)
 

@@ -622,7 +622,7 @@ def _read_bytes(path: str) -> bytes:
     return data
 
 
-def _load_instance(paths: Sequence[str], on_goal: str, horizon: str) -> Instance:
+def load_instance(paths: Sequence[str], on_goal: str, horizon: str) -> Instance:
     """Load and check the instance files (see :func:`main`).
 
     Each file is read once and must be UTF-8 without a byte order mark.  A
@@ -674,7 +674,7 @@ def main(argv: Optional[Sequence[str]] = None) -> None:
     if len(args.files) < 2:
         parser.error("need at least one instance file and a result file")
     try:
-        inst = _load_instance(args.files[:-1], args.on_goal, args.horizon)
+        inst = load_instance(args.files[:-1], args.on_goal, args.horizon)
         res = _read_result(args.files[-1])
     except InputError as err:
         print(f"{PROG}: invalid input: {_one_line(str(err))}", file=sys.stderr)

@@ -106,3 +106,20 @@ def test_row_selection_keeps_test_rows_out_of_the_default() -> None:
     assert [r.id for r in bench_scale.choose_rows("*-100")] == ["warehouse-100", "random-32-32-10-100"]
     assert [r.id for r in bench_scale.choose_rows("tiny-random-*")] == ["tiny-random-32-32-10-5",
                                                                          "tiny-random-32-32-10-5+2"]
+
+
+def test_a_queue_at_the_entrance_is_validated_like_dmapf_validate(tmp_path: Path) -> None:
+    """The online streams repeat a start cell at one time: the later joiner waits
+    at the entrance, and the benchmarks' validation accepts that queue (the
+    result of an earlier stop was refused as 'unreadable')."""
+    instance = tmp_path / "queue.lp"
+    instance.write_text("#program base.\ngrid(4,3).\nagent(1..3).\n"
+                        "start(1,(0,0)). goal(1,(3,0)).\nstart(2,(0,1)). goal(2,(3,1)). join(2,2).\n"
+                        "start(3,(0,1)). goal(3,(3,2)). join(3,2).\nmakespan(12).\n")
+    result = tmp_path / "queue.out.lp"
+    proc = subprocess.run([sys.executable, "-c", "from dmapf import app; app.cli()", str(instance),
+                           "--out", str(result), "-q"], capture_output=True, text=True, timeout=120)
+    assert proc.returncode in (10, 30), proc.stderr
+    res, problems = validate_files(str(instance), str(result))
+    assert problems == [] and res.status == "solved"
+    assert res.metrics["entry_wait"] >= 1
