@@ -96,13 +96,15 @@ class Base:
         self.deviated: Dict[Agent, Cells] = {}
 
     # -- plumbing ---------------------------------------------------------------
-    def fresh_parts(self) -> Parts:
-        """A new Control with the graph grounded, and no parts yet."""
+    def fresh_parts(self, epoch: int = 0) -> Parts:
+        """A new Control with the graph grounded, and no parts yet; its times count
+        from ``epoch`` (the retime tier's facts and difference variables use
+        absolute times: always 0 there)."""
         retime = self.opts.strategy == "retime"
         grounder = Grounder(self.inst, self.stopper, retime=retime, args=self.args, ctl=self._ctl,
                             like=self.settings)
         self._ctl = None  # a rebuild makes a new Control with the same clingo settings
-        return Parts(grounder, self.state, vanish=self.opts.on_goal == "vanish")
+        return Parts(grounder, self.state, vanish=self.opts.on_goal == "vanish", epoch=0 if retime else epoch)
 
     def worth_rebuilding(self, t: int) -> bool:
         """Whether the Control carries so many parts nobody can use any more
@@ -131,7 +133,7 @@ class Base:
         self.spent_stats = add_up(self.spent_stats, g.statistics())
         self.settings = settings(g.ctl)
         del g
-        self.parts = self.fresh_parts()  # the old Control is freed here
+        self.parts = self.fresh_parts(t)  # the old Control is freed here
         release_memory()
         for a in sorted(self.state.plan):
             future = {tt: v for tt, v in self.state.plan[a].items() if tt >= t}

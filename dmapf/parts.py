@@ -10,6 +10,13 @@ make a solve call replan exactly the conflict set:
 * ``fixed(J)``: plan version J is kept (the paper's nonConflictSet);
 * ``current(P,J)``: slot P, when not replanned, follows version J;
 * ``limit(R,K)``, ``query(T)``: free externals, decided by assumptions.
+
+Times inside the Control count from its *epoch* (the time of the rebuild
+that made it): every time written is ``t - epoch`` and every time read is
+shifted back.  clingo interns every symbol for the life of the process, so
+without the shift each rebuild of a long stream would intern ``at(P,V,T)``
+and its kin afresh for ever later times (measured: peak RSS 587 MB after 200
+and 1,613 MB after 1,000 arrivals of the online warehouse stream).
 """
 from __future__ import annotations
 
@@ -44,8 +51,10 @@ def ext(name: str, *args: int) -> Symbol:
 class Parts:
     """The slots and plan versions grounded in one :class:`Grounder`."""
 
-    def __init__(self, grounder: Grounder, state: State, vanish: bool) -> None:
+    def __init__(self, grounder: Grounder, state: State, vanish: bool, epoch: int = 0) -> None:
         self.g = grounder
+        #: time 0 of the Control (see the module docstring)
+        self.epoch = epoch
         self.state = state
         self.vanish = vanish
         self.slots: List[Slot] = []
@@ -65,7 +74,7 @@ class Parts:
         self._budgets: Set[Tuple[int, int]] = set()
         self.rounds = 0
         #: the current event time: chain entries before it are never joined again
-        self.now = 0
+        self.now = epoch
         self._str: Dict[Symbol, str] = {}
         #: positions of released slots and cells of dropped plan versions: what
         #: every later solve call still carries (clasp never frees variables)
@@ -125,8 +134,9 @@ class Parts:
                    for plan in plans for t, v in plan.items() if t0 <= t <= te)
 
     def _slot_facts(self, p: int, agent: Agent, t0: int, cells: Window) -> str:
-        """The facts of slot ``p`` (agent.lp's input) with its chain links."""
-        s, te, goal = self.s, self.state.end[agent], self.state.goal.get(agent)
+        """The facts of slot ``p`` (agent.lp's input) with its chain links, in Control time."""
+        s, e, goal = self.s, self.epoch, self.state.goal.get(agent)
+        t0, te = t0 - e, self.state.end[agent] - e
         lines = [f"slot({p},{s(agent)},{t0},{te})."]
         if goal is not None:
             lines.append(f"slot_goal({p},{s(goal)}).")
@@ -134,11 +144,11 @@ class Parts:
                 lines.append(f"vanish({p}).")
         for v, (lo, hi) in cells.items():
             sv = s(v)
-            lines.append(f"reach({p},{sv},{lo},{hi}).")
+            lines.append(f"reach({p},{sv},{lo - e},{hi - e}).")
             # a slot may start after the event time (a joiner waiting to enter):
             # the chains keep what earlier slots of this event may still join
-            chains.links(lines, p, v, sv, lo, hi, t0, te, self.slot_chains, self.hold_chains,
-                         chains.SLOT_LINKS, min(t0, self.now))
+            chains.links(lines, p, v, sv, lo - e, hi - e, t0, te, self.slot_chains, self.hold_chains,
+                         chains.SLOT_LINKS, min(t0, self.now - e))
         return "\n".join(lines)
 
     # -- plan versions -----------------------------------------------------------
@@ -146,13 +156,13 @@ class Parts:
         """Ground a plan version of ``agent`` with the given cells."""
         j = len(self.holds)
         self.holds.append((agent, cells))
-        s = self.s
-        lines = [f"hold({j},{s(v)},{t})." for t, v in sorted(cells.items())]
+        s, e = self.s, self.epoch
+        lines = [f"hold({j},{s(v)},{t - e})." for t, v in sorted(cells.items())]
         if cells:
-            first, last = min(cells), max(cells)
+            first, last = min(cells) - e, max(cells) - e
             for v, lo, hi in stays(cells):
-                chains.links(lines, j, v, s(v), lo, hi, first, last, self.hold_chains, self.slot_chains,
-                             chains.HOLD_LINKS, min(first, self.now))
+                chains.links(lines, j, v, s(v), lo - e, hi - e, first, last, self.hold_chains, self.slot_chains,
+                             chains.HOLD_LINKS, min(first, self.now - e))
         self.g.ground("\n".join(lines), [("hold", [Number(j)])])
         self.g.declare(ext("fixed", j))
         return j
@@ -222,7 +232,8 @@ class Parts:
         return ext("limit", r, k)
 
     def query(self, h: int) -> Symbol:
-        """The assumption ``query(h)`` of ``check(h)`` (grounded once)."""
+        """The assumption ``query(h)`` of ``check(h)`` (grounded once; ``h`` in Control time)."""
+        h -= self.epoch
         if h not in self._checks:
             self.g.ground("", [("check", [Number(h)])])
             self._checks.add(h)
@@ -261,7 +272,7 @@ class Parts:
             if sym.name == "at":
                 p = sym.arguments[0].number
                 if p in by_slot:
-                    plans[by_slot[p]][sym.arguments[2].number] = sym.arguments[1]
+                    plans[by_slot[p]][sym.arguments[2].number + self.epoch] = sym.arguments[1]
         return plans
 
     def hits(self, outcome: Outcome, slots: Dict[Agent, int]) -> Tuple[Set[Agent], Set[Agent]]:
@@ -281,10 +292,10 @@ class Parts:
         for sym in outcome.atoms:
             if sym.name == "hit" and len(sym.arguments) == 3:
                 collided.add(by_slot[sym.arguments[0].number])
-                places.add((sym.arguments[1], sym.arguments[2].number))
+                places.add((sym.arguments[1], sym.arguments[2].number + self.epoch))
             elif sym.name == "hit_h" and len(sym.arguments) == 3:
                 struck.add(self.holds[sym.arguments[0].number][0])
-                places.add((sym.arguments[1], sym.arguments[2].number))
+                places.add((sym.arguments[1], sym.arguments[2].number + self.epoch))
         if places:
             plans = self.extract(outcome, slots)
             for agent, cells in plans.items():
