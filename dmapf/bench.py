@@ -35,7 +35,7 @@ import tempfile
 import time
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
-from typing import Dict, Iterable, List, Mapping, Optional, Sequence, Tuple
+from typing import Any, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple
 
 from dmapf import __version__, extras
 
@@ -346,6 +346,27 @@ def validate_files(instance: str, result_path: str, on_goal: str = "stay",
     return res, validate(inst, res, on_goal=on_goal, horizon=horizon)
 
 
+def checked_result(instance: str, result_path: str, base: str, on_goal: str = "stay",
+                   horizon: str = "absolute") -> Tuple[Optional[Any], Dict[str, str]]:
+    """Validate a child's result file: the result (None if unreadable) and the
+    columns status, valid, violations and solved; problems go to ``base.violations``.
+
+    The one reading of a result that every benchmark (Table 1, scale, crowded) shares.
+    """
+    try:
+        res, problems = validate_files(instance, result_path, on_goal=on_goal, horizon=horizon)
+    except Exception as err:  # an unreadable result or instance counts as invalid
+        with open(base + ".violations", "w") as out:
+            out.write(f"{type(err).__name__}: {err}\n")
+        return None, {"status": "unreadable", "valid": "N", "violations": "1", "solved": "N"}
+    if problems:
+        with open(base + ".violations", "w") as out:
+            out.write("\n".join(problems) + "\n")
+    status = res.status  # type: ignore[attr-defined]
+    return res, {"status": status, "valid": "N" if problems else "Y", "violations": str(len(problems)),
+                 "solved": "Y" if status == "solved" and not problems else "N"}
+
+
 def run_strategy(row: Row, instance: str, strategy: str, limit: float, workdir: str,
                  cmd: Sequence[str]) -> Dict[str, str]:
     """Run one strategy on one instance in a subprocess; the CSV record."""
@@ -367,21 +388,11 @@ def run_strategy(row: Row, instance: str, strategy: str, limit: float, workdir: 
     if not os.path.exists(result_path):
         rec["status"] = "killed" if outcome.killed else "no-result"
         return rec
-    try:
-        res, problems = validate_files(instance, result_path)
-    except Exception as err:  # an unreadable result or instance counts as invalid
-        rec.update(status="unreadable", valid="N", violations="1")
-        with open(base + ".violations", "w") as out:
-            out.write(f"{type(err).__name__}: {err}\n")
+    res, columns = checked_result(instance, result_path, base)
+    rec.update(columns)
+    if res is None:
         return rec
     m = res.metrics
-    rec["status"] = res.status
-    rec["valid"] = "N" if problems else "Y"
-    rec["violations"] = str(len(problems))
-    if problems:
-        with open(base + ".violations", "w") as out:
-            out.write("\n".join(problems) + "\n")
-    rec["solved"] = "Y" if res.status == "solved" and not problems else "N"
     for key in ("conflict_set", "subset", "subsets_tried", "solve_calls", "expansions", "changed",
                 "soc", "soc_lb", "wander", "rerouted", "delayed", "moves", "delay_total"):
         if key in m:

@@ -34,7 +34,7 @@ from typing import Dict, List, Mapping, Optional, Sequence, Tuple
 
 from dmapf import extras
 from dmapf.bench import (KILL_GRACE, _log, append_csv, dmapf_command, provenance, read_csv, run_child,
-                         select_rows, validate_files, write_csv)
+                         select_rows, checked_result, write_csv)
 
 DATA = os.path.join("..", "shared", "benchmarks")
 WAREHOUSE = ("movingai/warehouse-10-20-10-2-1.map", "movingai/warehouse-10-20-10-2-1-random-1.scen")
@@ -131,11 +131,11 @@ def run_strategy(row: Row, instance: str, strategy: str, limit: float, workdir: 
     if not os.path.exists(result):
         rec["status"] = "killed" if outcome.killed else "no-result"
         return rec
-    res, problems = validate_files(instance, result)
+    res, columns = checked_result(instance, result, base)
+    rec.update(columns)
+    if res is None:
+        return rec
     m = res.metrics  # type: ignore[attr-defined]
-    rec.update(status=res.status, valid="N" if problems else "Y",  # type: ignore[attr-defined]
-               violations=str(len(problems)),
-               solved="Y" if res.status == "solved" and not problems else "N")  # type: ignore[attr-defined]
     for key in ("expansions", "conflict_set", "subset", "subsets_tried", "changed", "changed_lb",
                 "changed_proven", "soc"):
         if key in m:

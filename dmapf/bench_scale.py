@@ -35,7 +35,6 @@ import argparse
 import csv
 import math
 import os
-import re
 import statistics
 import subprocess
 import sys
@@ -46,7 +45,7 @@ from typing import Dict, List, Mapping, Optional, Sequence, Tuple
 
 from dmapf import extras
 from dmapf.bench import KILL_GRACE, append_csv, dmapf_command, provenance, read_csv, run_child, select_rows, \
-    validate_files, write_csv
+    checked_result, write_csv
 
 DEFAULT_LIMIT = 600.0
 #: address-space cap of a dmapf child (MB; ``ulimit -v``), so that one row cannot exhaust a shared machine
@@ -206,20 +205,13 @@ def read_events(path: str) -> List[int]:
 
 def result_columns(row: ScaleRow, instance: str, result: str, base: str) -> Dict[str, str]:
     """Validate a result; its status, validity, metrics and per-event columns."""
-    try:
-        res, problems = validate_files(instance, result, on_goal=row.on_goal, horizon=row.horizon)
-    except Exception as err:  # an unreadable result or instance counts as invalid
-        with open(base + ".violations", "w") as out:
-            out.write(f"{type(err).__name__}: {err}\n")
-        return {"status": "unreadable", "valid": "N", "violations": "1"}
-    if problems:
-        with open(base + ".violations", "w") as out:
-            out.write("\n".join(problems) + "\n")
+    res, rec = checked_result(instance, result, base, on_goal=row.on_goal, horizon=row.horizon)
+    del rec["solved"]
+    if res is None:
+        return rec
     m = res.metrics  # type: ignore[attr-defined]
     events = list(res.events)  # type: ignore[attr-defined]
     write_events(base + ".events.csv", events)
-    rec = {"status": res.status, "valid": "N" if problems else "Y",  # type: ignore[attr-defined]
-           "violations": str(len(problems))}
     rec.update(event_columns(events))
     for key in ("soc", "soc_lb", "unplaced", "entry_wait"):
         if key in m:
