@@ -11,6 +11,7 @@ import math
 import os
 import signal
 import sys
+import traceback
 from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
 import clingo
@@ -20,7 +21,7 @@ from . import __version__, checks, control
 from .grounding import Stopped, Stopper
 from .instance import EXIT_INVALID, InputError, Instance, from_symbols, load, load_text
 from .online import online_session
-from .options import CHOICES, EXIT_INTERRUPTED, EXIT_OPTIMAL, MAX_COUNT, STRATEGIES, Options
+from .options import CHOICES, EXIT_INTERNAL, EXIT_INTERRUPTED, EXIT_OPTIMAL, MAX_COUNT, STRATEGIES, Options
 from .printer import Printer
 from .report import EventLog, add_meta, stderr, summary
 from .result import Result, write as write_result
@@ -315,6 +316,10 @@ class DmapfApp(clingo.application.Application):
         except InputError as err:  # a delay or position that cannot happen where the plans are
             stderr(f"dmapf: invalid input: {err}")
             self.code = EXIT_INVALID
+            return
+        except Exception:  # a bug: say so (exit 70), never "invalid input"
+            stderr(f"dmapf: internal error, please report it with the instance:\n{traceback.format_exc()}")
+            self.code = EXIT_INTERNAL
             return
         if opts.out:
             write_result(opts.out, res)

@@ -33,6 +33,8 @@ MAX_COUNT = 2 ** 32 - 1
 EXIT_SOLVED, EXIT_UNSAT, EXIT_OPTIMAL, EXIT_INTERRUPTED = 10, 20, 30, 1
 #: out of memory (clasp's code): the result is written as for a stop, ``status(interrupted)``
 EXIT_MEMORY = 33
+#: an internal error (a bug in dmapf; EX_SOFTWARE of sysexits.h): never 65, which says the input is wrong
+EXIT_INTERNAL = 70
 
 
 @dataclass

@@ -23,7 +23,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Dict, Iterable, List, Optional, Set, Tuple
 
-from clingo.symbol import Function, Number, Symbol
+from clingo.symbol import Function, Number, Symbol, SymbolType
 
 from . import chains
 from .grounding import Grounder, Outcome
@@ -334,7 +334,7 @@ class Parts:
 
 def _occupies(cells: Cells, place: Symbol, t: int) -> bool:
     """Whether a plan is at vertex ``place`` at ``t``, or crosses edge ``swap(U,V)`` at ``t``."""
-    if place.name == "swap" and len(place.arguments) == 2:
+    if place.type == SymbolType.Function and place.name == "swap" and len(place.arguments) == 2:
         u, v = place.arguments
         return (cells.get(t - 1), cells.get(t)) in ((u, v), (v, u))
     return cells.get(t) == place

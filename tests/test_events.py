@@ -358,3 +358,14 @@ def test_rebuilding_before_every_batch_and_event_changes_no_plan(seed: int, monk
     rebuilt, _ = solve_and_validate(text, on_goal=on_goal, batch=1)
     assert rebuilt.metrics["rebuilds"] >= len(rebuilt.events) - 1 + (len(load_text(text).agents) > 1)
     assert rebuilt.status == plain.status
+
+
+def test_expansion_on_a_graph_with_integer_vertices() -> None:
+    """Step 3c reads collision places from the model; on a graph instance they
+    are integers (the KRR-SU instances crashed here, exit 65 instead of a plan)."""
+    text = ("#program base.\nvertex(1..6).\n"
+            + " ".join(f"edge({u},{v}). edge({v},{u})." for u, v in ((1, 2), (2, 3), (3, 4), (2, 5), (4, 6)))
+            + "\nagent(1). start(1,1). goal(1,4).\nagent(2). start(2,4). goal(2,1). join(2,1).\n"
+            + path_facts({1: {0: 1, 1: 2, 2: 3, 3: 4, **{t: 4 for t in range(4, 11)}}}) + "\nmakespan(10).\n")
+    res, _code = solve_and_validate(text, expect="solved")
+    assert res.metrics["expansions"] >= 1 and res.changed == {Number(1)}
