@@ -359,7 +359,7 @@ class Steps(Base):
                 self.parts.g.set(sym, False)
         self.record.all_proven = self.record.all_proven and best.proven
         replanned = {sym.arguments[0].number for sym in best.atoms if sym.name == "replan"}
-        back = [a for a in moved if slots[a] not in replanned]
+        back = [a for a in moved if slots[a] not in replanned] if best.sat else []
         self.log.add("settle", t, f"  settle: of the changed {names(moved)}, {names(back)} get back their plans "
                                   f"before the event{'' if best.sat else ' (no answer within the budget)'}",
                      conflict=tuple(moved), subset=tuple(back), sat=best.sat)
