@@ -94,6 +94,8 @@ class Base:
         self.journal: Dict[Agent, Optional[Cells]] = {}
         #: the plans of the event's delayed or displaced agents before it
         self.deviated: Dict[Agent, Cells] = {}
+        #: inserting the initial team batch by batch (nothing has executed yet)
+        self.building = False
 
     # -- plumbing ---------------------------------------------------------------
     def fresh_parts(self, epoch: int = 0) -> Parts:
@@ -331,7 +333,13 @@ class Steps(Base):
         replanned follows its version from before the event, and replanning
         it costs 1 (``penalize``).  The current plans are a model, so this
         only ever returns agents to their plans; a budget that runs out keeps them.
+
+        The batches of the initial team skip it: nothing has executed yet, so no
+        plan there is worth keeping for its own sake (measured on the warehouse
+        with 100 agents: 2-3 s of every batch that needed the conflict resolution).
         """
+        if self.building:
+            return
         moved = [a for a in self.preferred(list(self.journal), list(self.deviated))
                  if a not in initial and self.journal[a] != self.state.plan.get(a)]
         if not moved:
@@ -631,13 +639,18 @@ class Strategies(Steps):
             return
         self.record.all_proven = False  # neither the horizon nor the soc is proven
         size = max(1, self.opts.batch)
-        for i in range(0, len(team), size):
-            if i and self.worth_rebuilding(0):
-                self.rebuild(0)
-            if not self.insert(team[i:i + size], i):
-                self.log.add("batch", 0, "initial team: a batch cannot be inserted; planning everyone jointly")
-                self.plain(team)
-                return
+        self.building = True
+        try:
+            for i in range(0, len(team), size):
+                if i and self.worth_rebuilding(0):
+                    self.rebuild(0)
+                if not self.insert(team[i:i + size], i):
+                    self.log.add("batch", 0, "initial team: a batch cannot be inserted; planning everyone jointly")
+                    self.building = False
+                    self.plain(team)
+                    return
+        finally:
+            self.building = False
 
     def insert(self, batch: List[Agent], planned: int) -> bool:
         """Insert one batch of the initial team by the method (an event at t=0)."""
