@@ -16,10 +16,9 @@
 %   adj(U,V)           from input.lp
 % Internal:
 %   pos(P,V,T)         V is in slot P's window at time T
-%   moved(P,V,T)       slot P entered V at time T
 % Output:
-%   at(P,V,T)          slot P is at V at time T
-%   mv(P,U,V,T)        slot P moves from U (at T-1) to V (at T)
+%   at(P,V,T)          slot P is at V at time T (a move from U to V at T is
+%                      at(P,U,T-1), at(P,V,T): no atom per edge, see below)
 %   gone(P,T)          (vanish) slot P has left the map by time T
 %   done(P,T)          slot P is at its goal at T and stays (or is gone)
 % Externals:
@@ -40,11 +39,6 @@ pos(p,V,T) :- reach(p,V,Lo,Hi), T = Lo..Hi.
                                   T = T0..TE, not gone(p,T).
 
 % --- define ---------------------------------------------------------------
-% adj/3 carries a constant so that gringo joins it right after at(p,V,T);
-% with adj/2 it joined the two window literals first (5x slower, measured)
-mv(p,U,V,T)  :- at(p,V,T), adj(U,V,1), pos(p,U,T-1), at(p,U,T-1).
-moved(p,V,T) :- mv(p,_,V,T).
-
 gone(p,T+1)  :- vanish(p), slot_goal(p,G), at(p,G,T).
 gone(p,T+1)  :- gone(p,T), slot(p,_,_,TE), T <= TE.
 
@@ -53,8 +47,11 @@ done(p,T)    :- slot_goal(p,G), at(p,G,T), done(p,T+1).
 done(p,T)    :- gone(p,T+1), slot(p,_,T0,TE), T0 <= T, T <= TE.
 
 % --- test -----------------------------------------------------------------
-% waiting or moving along an edge
-:- at(p,V,T), slot(p,_,T0,_), T > T0, not at(p,V,T-1), not moved(p,V,T).
+% waiting or moving along an edge: one rule per position, the neighbours
+% as a condition.  With an atom mv(p,U,V,T) per edge and step (and
+% moved(p,V,T)) instead, the warehouse replay of 18 slots grounded 47% more
+% atoms and 43% more solver variables and took 9% longer (measured)
+:- at(p,V,T), slot(p,_,T0,_), T > T0, not at(p,V,T-1), not at(p,U,T-1) : adj(U,V).
 % an agent ends at its goal (pruning implies it, except on a kept plan
 % that does not reach the goal), or, vanishing, has reached it by TE
 :- candidate(p), slot_goal(p,G), not vanish(p), slot(p,_,_,TE), not at(p,G,TE).

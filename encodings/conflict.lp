@@ -15,6 +15,14 @@
 % grounding is linear in what may touch (V,T) -- never in the history.
 % Whichever of a slot and a plan version comes later checks the other.
 %
+% A slot's chain atoms exist only where the slot has a predecessor: where
+% it has none, it is the first on the chain and the chain's value there is
+% its own at/3 (or its own crossing), so a later part that links to it
+% reads at/3 as well as used/3 (crossed/4).  Most positions of a slot have
+% no predecessor, and a crossing needs atoms only where another part may
+% cross the same edge, so a slot grounds no atom per position and no atom
+% per edge for the chains.
+%
 % Input (facts written by control.py):
 %   prev(P,V,Lo,Hi,Q)        for T in Lo..Hi, Q is the latest earlier slot
 %                            that may be at V at T
@@ -26,11 +34,16 @@
 %   hold_xprev(J,U,Lo,Hi,J2) the plan-version chain, as xprev/5
 %   hold_sprev(J,V,Lo,Hi,Q)  the latest slot that may be at V at T
 %   hold_sxprev(J,U,Lo,Hi,Q) the latest slot that may cross {U,V} at T
-%   at/3, mv/4               from agent.lp
+%   at/3                     from agent.lp
 % Internal:
 %   used(P,V,T)      slot P or a slot before it on the chain is at V at T
-%   cross(P,U,V,T)   slot P crosses edge {U,V} (U < V) at step T
-%   crossed(P,U,V,T) slot P or a slot before it crosses {U,V} at T
+%                    (only where prev/5 links P to an earlier slot)
+%   xr(P,U,T)        slot P's crossing of an edge {U,V} (U < V) at T may
+%                    meet another part's (xprev/5 or hxprev/5 cover T)
+%   cross(P,U,V,T)   slot P crosses edge {U,V} (U < V) at step T (only
+%                    where xr(P,U,T))
+%   crossed(P,U,V,T) slot P or a slot before it crosses {U,V} at T (only
+%                    where xr(P,U,T))
 %   hcross(J,U,V,T)  plan version J crosses {U,V} (U < V) at step T
 %   taken(J,V,T)     a fixed plan version on J's chain is at V at T
 %   taken_x(J,U,V,T) a fixed plan version on J's chain crosses {U,V} at T
@@ -50,16 +63,25 @@
 
 #program slot(p).
 #defined prev/5. #defined xprev/5. #defined hprev/5. #defined hxprev/5.
-#defined taken/3. #defined taken_x/4.
+#defined taken/3. #defined taken_x/4. #defined used/3. #defined crossed/4.
 
 % --- define ---------------------------------------------------------------
-used(p,V,T)      :- at(p,V,T).
+% the vertex chain: p itself, or its predecessor Q (Q's chain, or Q alone)
+used(p,V,T)      :- prev(p,V,Lo,Hi,_), T = Lo..Hi, at(p,V,T).
 used(p,V,T)      :- prev(p,V,Lo,Hi,Q), T = Lo..Hi, used(Q,V,T).
-cross(p,U,V,T)   :- mv(p,U,V,T), U < V.
-cross(p,U,V,T)   :- mv(p,V,U,T), U < V.
+used(p,V,T)      :- prev(p,V,Lo,Hi,Q), T = Lo..Hi, at(Q,V,T).
+% the crossing chain, likewise; Q crosses {U,V} in one of two directions
+xr(p,U,T)        :- xprev(p,U,Lo,Hi,_), T = Lo..Hi.
+xr(p,U,T)        :- hxprev(p,U,Lo,Hi,_), T = Lo..Hi.
+cross(p,U,V,T)   :- xr(p,U,T), adj(U,V), U < V, at(p,U,T-1), at(p,V,T).
+cross(p,U,V,T)   :- xr(p,U,T), adj(U,V), U < V, at(p,V,T-1), at(p,U,T).
 crossed(p,U,V,T) :- cross(p,U,V,T).
 crossed(p,U,V,T) :- xprev(p,U,Lo,Hi,Q), T = Lo..Hi, adj(U,V), U < V,
                     crossed(Q,U,V,T).
+crossed(p,U,V,T) :- xprev(p,U,Lo,Hi,Q), T = Lo..Hi, adj(U,V), U < V,
+                    at(Q,U,T-1), at(Q,V,T).
+crossed(p,U,V,T) :- xprev(p,U,Lo,Hi,Q), T = Lo..Hi, adj(U,V), U < V,
+                    at(Q,V,T-1), at(Q,U,T).
 hit(p,V,T)       :- at(p,V,T), hprev(p,V,Lo,Hi,J), T = Lo..Hi, taken(J,V,T).
 hit(p,swap(U,V),T) :- cross(p,U,V,T), hxprev(p,U,Lo,Hi,J), T = Lo..Hi,
                     taken_x(J,U,V,T).
@@ -67,13 +89,16 @@ collides(p,T)    :- hit(p,_,T).
 
 % --- test -----------------------------------------------------------------
 :- at(p,V,T), prev(p,V,Lo,Hi,Q), T = Lo..Hi, used(Q,V,T).
+:- at(p,V,T), prev(p,V,Lo,Hi,Q), T = Lo..Hi, at(Q,V,T).
 :- cross(p,U,V,T), xprev(p,U,Lo,Hi,Q), T = Lo..Hi, crossed(Q,U,V,T).
+:- cross(p,U,V,T), xprev(p,U,Lo,Hi,Q), T = Lo..Hi, at(Q,U,T-1), at(Q,V,T).
+:- cross(p,U,V,T), xprev(p,U,Lo,Hi,Q), T = Lo..Hi, at(Q,V,T-1), at(Q,U,T).
 :- collides(p,T), not soft.
 
 #program hold(j).
 % A plan version: the facts hold(j,V,T) and its chain links come with it.
 #defined hold_prev/5. #defined hold_xprev/5. #defined hold_sprev/5.
-#defined hold_sxprev/5. #defined used/3. #defined crossed/4.
+#defined hold_sxprev/5. #defined used/3. #defined crossed/4. #defined at/3.
 #external fixed(j).
 
 % --- define ---------------------------------------------------------------
@@ -84,10 +109,17 @@ taken(j,V,T)     :- hold_prev(j,V,Lo,Hi,J), T = Lo..Hi, taken(J,V,T).
 taken_x(j,U,V,T) :- hcross(j,U,V,T), fixed(j).
 taken_x(j,U,V,T) :- hold_xprev(j,U,Lo,Hi,J), T = Lo..Hi, adj(U,V), U < V,
                     taken_x(J,U,V,T).
+% the slot chains, read as in slot(p): Q's chain atom, or Q alone
 hit_h(j,V,T)     :- hold(j,V,T), fixed(j), hold_sprev(j,V,Lo,Hi,Q),
                     T = Lo..Hi, used(Q,V,T).
+hit_h(j,V,T)     :- hold(j,V,T), fixed(j), hold_sprev(j,V,Lo,Hi,Q),
+                    T = Lo..Hi, at(Q,V,T).
 hit_h(j,swap(U,V),T) :- hcross(j,U,V,T), fixed(j), hold_sxprev(j,U,Lo,Hi,Q),
                     T = Lo..Hi, crossed(Q,U,V,T).
+hit_h(j,swap(U,V),T) :- hcross(j,U,V,T), fixed(j), hold_sxprev(j,U,Lo,Hi,Q),
+                    T = Lo..Hi, at(Q,U,T-1), at(Q,V,T).
+hit_h(j,swap(U,V),T) :- hcross(j,U,V,T), fixed(j), hold_sxprev(j,U,Lo,Hi,Q),
+                    T = Lo..Hi, at(Q,V,T-1), at(Q,U,T).
 struck(j,T)      :- hit_h(j,_,T).
 
 % --- test -----------------------------------------------------------------

@@ -35,7 +35,7 @@
 %                          retimed route moves from V to U
 %   blocked_since(E,V,TB)  no plan may be on V after TB
 %   hold_until(E,A,TD)     a delay holds A on route[0] through TD
-%   at/3, mv/4             from agent.lp
+%   at/3                   from agent.lp
 % Internal:
 %   span(E,A,I,Early,Late) A can be on route[I] only within Early..Late
 %   share(E,A1,I,A2,K)     retimed A1 < A2 may meet on the vertex of A1's
@@ -61,7 +61,7 @@
 
 #defined event_time/2. #defined visit/4. #defined route_end/4.
 #defined vanishes/2. #defined was/4. #defined new_slot/2. #defined stay/4.
-#defined fixed_move/4. #defined blocked_since/3. #defined at/3. #defined mv/4.
+#defined fixed_move/4. #defined blocked_since/3. #defined at/3.
 #defined hold_until/3.
 #defined late/3.
 
@@ -144,8 +144,10 @@ shifted(e,A,I) :- retiming(e), was(e,A,I,W), I > 0, B = -(W+1), &diff{ 0 - arr(e
    &diff{ arr(e,A,I) - 0 } <= T, &diff{ 0 - arr(e,A,I1) } <= B.
 % Swaps of a new agent and a retimed agent are not vertex conflicts (each
 % leaves the vertex the other enters at the same step), so they are ruled
-% out here: the new agent moves V -> U at T while A arrives at V from U at T.
-:- retiming(e), new_slot(e,P), mv(P,V,U,T), visit(e,A,I,U), visit(e,A,I1,V), I1 = I+1,
+% out here: the new agent moves V -> U at T while A arrives at V from U at T
+% (at V at T-1 and at U != V at T: a slot does so only along the edge).
+:- retiming(e), new_slot(e,P), visit(e,A,I,U), visit(e,A,I1,V), I1 = I+1,
+   at(P,U,T), at(P,V,T-1),
    span(e,A,I1,Early,Late), Early <= T, T <= Late, B = -T,
    &diff{ arr(e,A,I1) - 0 } <= T, &diff{ 0 - arr(e,A,I1) } <= B.
 

@@ -288,11 +288,11 @@ def test_encoding_no_swap_with_a_fixed_plan() -> None:
 
 
 def test_encoding_no_swap_with_a_new_agent() -> None:
-    # a new agent's slot 7 moves b -> a at step 1 and stays on a
+    # a new agent's slot 7 moves b -> a at step 1 (at/3 at 0 and 1) and stays on a
     facts = "event_time(1,0). " + agent_facts(1, ["a", "b"], 4) + \
-        " new_slot(1,7). at(7,b,0). at(7,a,1..4). mv(7,b,a,1)."
+        " new_slot(1,7). at(7,b,0). at(7,a,1..4)."
     assert dl_solve(facts) is None
-    assert dl_solve(facts.replace("mv(7,b,a,1).", "")) is not None
+    assert dl_solve(facts.replace("at(7,b,0). ", "")) is not None  # on a from 1 on, not from b
 
 
 def test_encoding_avoids_fixed_stays_and_keeps_the_prefix() -> None:
