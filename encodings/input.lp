@@ -14,7 +14,6 @@
 % Output (internal to the encodings):
 %   node(V)         V is a vertex of the graph
 %   adj(U,V)        one step leads from U to V (U != V)
-%   adj(U,V,1)      the same, with a constant for gringo's join order
 % Externals:
 %   soft            true in the expansion step: collisions with fixed plans
 %                   become weak constraints instead of hard ones
@@ -37,9 +36,6 @@ adj((X,Y),(X-1,Y)) :- node((X,Y)), node((X-1,Y)), grid(_,_).
 adj((X,Y),(X,Y+1)) :- node((X,Y)), node((X,Y+1)), grid(_,_).
 adj((X,Y),(X,Y-1)) :- node((X,Y)), node((X,Y-1)), grid(_,_).
 adj(U,V)     :- edge(U,V), node(U), node(V), U != V.
-
-% adj/2 with a constant third argument: a join-order aid for agent.lp
-adj(U,V,1)   :- adj(U,V).
 
 % --- externals ------------------------------------------------------------
 #external soft.
