@@ -369,3 +369,22 @@ def test_expansion_on_a_graph_with_integer_vertices() -> None:
             + path_facts({1: {0: 1, 1: 2, 2: 3, 3: 4, **{t: 4 for t in range(4, 11)}}}) + "\nmakespan(10).\n")
     res, _code = solve_and_validate(text, expect="solved")
     assert res.metrics["expansions"] >= 1 and res.changed == {Number(1)}
+
+
+def test_the_initial_team_has_no_settle_step_and_events_do() -> None:
+    """Nothing has executed while the team is built batch by batch, so its
+    batches skip settle; an event after t=0 with changed agents settles."""
+    from dmapf.report import EventLog
+    import random as _random
+    from conftest import random_grid_instance
+    expanded = 0
+    for seed in range(8):
+        text = random_grid_instance(_random.Random(seed), 10, (5, 5), slack=3)
+        log = EventLog()
+        solve_and_validate(text, batch=2, log=log)
+        expanded += any(s.time == 0 for s in log.of_kind("expand"))
+        assert not log.of_kind("settle")
+    assert expanded >= 2  # the batches did need the conflict resolution
+    log = EventLog()
+    solve_and_validate((ROOT / "instances" / "figure2.lp").read_text(), log=log)
+    assert [s.time for s in log.of_kind("settle")] and all(s.time > 0 for s in log.of_kind("settle"))
