@@ -371,9 +371,9 @@ def test_expansion_on_a_graph_with_integer_vertices() -> None:
     assert res.metrics["expansions"] >= 1 and res.changed == {Number(1)}
 
 
-def test_the_initial_team_has_no_settle_step_and_events_do() -> None:
+def test_the_initial_team_has_no_settle_step_and_an_event_has() -> None:
     """Nothing has executed while the team is built batch by batch, so its
-    batches skip settle; an event after t=0 with changed agents settles."""
+    batches skip settle; an event on existing plans with changed agents settles."""
     from dmapf.report import EventLog
     import random as _random
     from conftest import random_grid_instance
@@ -387,4 +387,4 @@ def test_the_initial_team_has_no_settle_step_and_events_do() -> None:
     assert expanded >= 2  # the batches did need the conflict resolution
     log = EventLog()
     solve_and_validate((ROOT / "instances" / "figure2.lp").read_text(), log=log)
-    assert [s.time for s in log.of_kind("settle")] and all(s.time > 0 for s in log.of_kind("settle"))
+    assert log.of_kind("settle")  # (figure 2: existing plans, an event at t=0)
