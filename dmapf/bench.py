@@ -48,10 +48,13 @@ NEW_AGENTS = {20: (1, 2, 3), 30: (1, 2, 3), 40: (1, 2, 3), 50: (1, 2, 3), 70: (1
 #: generator seed per grid size (all k of a family share the existing agents
 #: unless step 1 happens to fail on an earlier draw for a larger k).  Generation
 #: is the slow part (each draw plans the existing agents with dmapf itself), so
-#: 20x20 -- the --quick rows -- uses a seed whose first draw already fails step 1:
-#: of seeds 1-42 only 4, 36 and 37 do (4 makes a pathological instance: the
-#: conflict strategy takes minutes on it); seed 20 would need 10 draws.
-SEEDS = {20: 36, 30: 30, 40: 40, 50: 50, 70: 70, 100: 100}
+#: 20x20 -- the --quick rows -- uses a seed whose first draw already fails step 1.
+#: The existing plans are the solver's first plans, so which seeds do changes
+#: with the encodings: with the slot encoding without move atoms (2026-12-16)
+#: seed 4 is the first of 1-42 whose first draw fails step 1 for k = 1 and 2
+#: (conflict 1.9 s, replan-all beyond the quick 20 s limit, like the paper's
+#: 1.90 s / 49.4 s row); seed 36, chosen before, needed about 35 draws (4 min).
+SEEDS = {20: 4, 30: 30, 40: 40, 50: 50, 70: 70, 100: 100}
 
 #: draws the generator may take per row (it redraws until step 1 fails)
 GENERATE_TRIES = 100

@@ -25,6 +25,7 @@ import functools
 import random
 import sys
 from typing import List, Optional, Sequence, Tuple
+from dmapf.report import EventLog, Step
 
 #: the paper's Table 1 families: grid size -> number of existing agents
 TABLE1_EXISTING = {20: 28, 30: 28, 40: 42, 50: 38, 70: 46}
@@ -85,9 +86,8 @@ def table1(n: int, existing: int, new: int, seed: int, tries: int = 20,
     agents almost always find a way (measured: 0 failing draws in 10 for
     30x30), unlike the seed's unoptimised plans.
 
-    The check solves the instance with the conflict strategy only to see
-    whether step 1 fails (expansions start); ``check_limit`` seconds bound it,
-    as on hard draws the full solve can take many minutes after that.
+    The check runs the conflict strategy until step 1 fails
+    (:func:`step1_fails`); ``check_limit`` seconds bound a run where it does not.
     """
     from dmapf.app import solve_text as run_text  # the generator plans with dmapf itself
     from dmapf.options import Options
@@ -107,8 +107,7 @@ def table1(n: int, existing: int, new: int, seed: int, tries: int = 20,
             lines.append(f"start({i},({sx},{sy})). goal({i},({gx},{gy})).")
         lines.append(paths)
         text = "\n".join(lines) + "\n"
-        check, _ = run_text(text, Options(strategy="conflict", quality="any", time_limit=check_limit))
-        if check.metrics.get("expansions", 0) > 0:
+        if step1_fails(text, check_limit):
             return text
         first = first or text
     if fallback and first is not None:
@@ -116,13 +115,31 @@ def table1(n: int, existing: int, new: int, seed: int, tries: int = 20,
     raise RuntimeError(f"no {n}x{n} instance with a failing step 1 in {tries} draws")
 
 
+class _StepOneFailed(Exception):
+    """Raised by :class:`_Watch` at the first failing step 1."""
+
+
+class _Watch(EventLog):
+    """An event log that ends the run at the first failing step 1."""
+
+    def add(self, kind: str, t: int, text: str, **fields: object) -> Step:
+        if kind == "step1" and fields.get("sat") is False:
+            raise _StepOneFailed()
+        return super().add(kind, t, text, **fields)
+
+
 def step1_fails(text: str, check_limit: Optional[float] = 60.0) -> bool:
-    """Whether step 1 fails on an instance (the conflict strategy expands)."""
+    """Whether step 1 fails on an instance: the conflict strategy is run and
+    stopped at the first failing step 1 (the rest of a hard draw's solve
+    could take minutes; ``check_limit`` bounds a run in which it succeeds)."""
     from dmapf.app import solve_text as run_text  # the generator plans with dmapf itself
     from dmapf.options import Options
 
-    check, _ = run_text(text, Options(strategy="conflict", quality="any", time_limit=check_limit))
-    return check.metrics.get("expansions", 0) > 0
+    try:
+        run_text(text, Options(strategy="conflict", quality="any", time_limit=check_limit), log=_Watch())
+    except _StepOneFailed:
+        return True
+    return False
 
 
 def dense(n: int, existing: int, new: int, seed: int, tries: int = 20) -> str:
