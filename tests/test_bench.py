@@ -302,3 +302,18 @@ def test_plot_without_matplotlib_is_one_line_and_exit_1(tmp_path: Path) -> None:
     assert proc.returncode == 1
     assert proc.stderr.splitlines() == ["dmapf-bench --plot needs matplotlib: pip install 'dmapf[bench]'"]
     assert not (tmp_path / "q.csv").exists()
+
+
+def test_step1_check_of_the_generator_stops_at_the_first_failure() -> None:
+    """Figure 1's step 1 fails (the check stops there); on three agents on an
+    empty 8x8 grid (one batch at t=0) it does not."""
+    from conftest import solve_and_validate
+    from dmapf import generate
+    from dmapf.report import EventLog
+
+    text = (ROOT / "instances" / "figure1.lp").read_text()
+    log = EventLog()
+    solve_and_validate(text, log=log)
+    assert not all(s.sat for s in log.of_kind("step1"))
+    assert generate.step1_fails(text)
+    assert not generate.step1_fails(generate.plain(8, 3, seed=1))
