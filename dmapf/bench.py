@@ -370,28 +370,39 @@ def checked_result(instance: str, result_path: str, base: str, on_goal: str = "s
                  "solved": "Y" if status == "solved" and not problems else "N"}
 
 
+def run_checked(args: Sequence[str], instance: str, base: str, limit: float) -> Tuple[Dict[str, str], Optional[Any]]:
+    """Run a dmapf child (``args`` without ``--out``) that writes ``base.lp`` under
+    ``--time-limit``, then read and validate its result (:func:`checked_result`).
+
+    The columns time_s, rss_mb, exit_code, status, valid, violations, solved,
+    and the result (None where there is none or it is unreadable).  The one
+    child run of the Table-1 and crowded benchmarks.
+    """
+    result = base + ".lp"
+    if os.path.exists(result):
+        os.unlink(result)
+    outcome = run_child(list(args) + ["--out", result, "--time-limit", f"{limit:g}"], limit + KILL_GRACE,
+                        base + ".stdout", base + ".stderr")
+    columns = {"time_s": f"{outcome.wall_s:.3f}", "rss_mb": f"{outcome.rss_kb / 1024:.1f}",
+               "exit_code": str(outcome.exit_code), "solved": "N", "valid": "-"}
+    if not os.path.exists(result):
+        columns["status"] = "killed" if outcome.killed else "no-result"
+        return columns, None
+    res, checked = checked_result(instance, result, base)
+    columns.update(checked)
+    return columns, res
+
+
 def run_strategy(row: Row, instance: str, strategy: str, limit: float, workdir: str,
                  cmd: Sequence[str]) -> Dict[str, str]:
     """Run one strategy on one instance in a subprocess; the CSV record."""
     os.makedirs(workdir, exist_ok=True)
-    base = os.path.join(workdir, f"{row.id}-{strategy}")
-    result_path = base + ".lp"
-    if os.path.exists(result_path):
-        os.unlink(result_path)
     real, quality = (("conflict", "any") if strategy == ANY else (strategy, "soc"))
-    args = list(cmd) + [instance, "--strategy", real, "--out", result_path, "--time-limit", f"{limit:g}"]
-    if quality != "soc":
-        args += ["--quality", quality]
-    outcome = run_child(args, limit + KILL_GRACE, base + ".stdout", base + ".stderr")
+    args = list(cmd) + [instance, "--strategy", real] + (["--quality", quality] if quality != "soc" else [])
     rec: Dict[str, str] = {c: "" for c in COLUMNS}
     rec.update(row=row.id, n=str(row.n), existing=str(row.existing), new=str(row.new),
-               makespan=str(row.makespan), strategy=strategy, quality=quality,
-               time_s=f"{outcome.wall_s:.3f}", rss_mb=f"{outcome.rss_kb / 1024:.1f}",
-               exit_code=str(outcome.exit_code), solved="N", valid="-", **provenance(limit))
-    if not os.path.exists(result_path):
-        rec["status"] = "killed" if outcome.killed else "no-result"
-        return rec
-    res, columns = checked_result(instance, result_path, base)
+               makespan=str(row.makespan), strategy=strategy, quality=quality, **provenance(limit))
+    columns, res = run_checked(args, instance, os.path.join(workdir, f"{row.id}-{strategy}"), limit)
     rec.update(columns)
     if res is None:
         return rec

@@ -33,8 +33,7 @@ from dataclasses import dataclass
 from typing import Dict, List, Mapping, Optional, Sequence, Tuple
 
 from dmapf import extras
-from dmapf.bench import (KILL_GRACE, _log, append_csv, dmapf_command, provenance, read_csv, run_child,
-                         select_rows, checked_result, write_csv)
+from dmapf.bench import _log, append_csv, dmapf_command, provenance, read_csv, run_checked, select_rows, write_csv
 
 DATA = os.path.join("..", "shared", "benchmarks")
 WAREHOUSE = ("movingai/warehouse-10-20-10-2-1.map", "movingai/warehouse-10-20-10-2-1-random-1.scen")
@@ -116,22 +115,11 @@ def run_strategy(row: Row, instance: str, strategy: str, limit: float, workdir: 
                  cmd: Sequence[str]) -> Dict[str, str]:
     """One strategy on one instance in a child process; its CSV record."""
     os.makedirs(workdir, exist_ok=True)
-    base = os.path.join(workdir, f"{row.id}-{strategy}")
-    result = base + ".lp"
-    if os.path.exists(result):
-        os.unlink(result)
     args = list(cmd) + [instance] + ARGS.get(strategy, ["--strategy", strategy])
-    args += ["--out", result, "--time-limit", f"{limit:g}"]
-    outcome = run_child(args, limit + KILL_GRACE, base + ".stdout", base + ".stderr")
     rec = {c: "" for c in COLUMNS}
     rec.update(row=row.id, family=row.family, n=str(row.n), existing=str(row.existing), new=str(row.new),
-               seed=str(row.seed), strategy=strategy, time_s=f"{outcome.wall_s:.3f}",
-               rss_mb=f"{outcome.rss_kb / 1024:.1f}", exit_code=str(outcome.exit_code), solved="N", valid="-",
-               **provenance(limit))
-    if not os.path.exists(result):
-        rec["status"] = "killed" if outcome.killed else "no-result"
-        return rec
-    res, columns = checked_result(instance, result, base)
+               seed=str(row.seed), strategy=strategy, **provenance(limit))
+    columns, res = run_checked(args, instance, os.path.join(workdir, f"{row.id}-{strategy}"), limit)
     rec.update(columns)
     if res is None:
         return rec
