@@ -348,7 +348,7 @@ class Steps(Base):
         # every slot of the first bound (a window always holds its agent's current
         # plan): mostly those of step 1 and 3c again, where the event's bound
         # would ground them anew (measured: 20 joiners into 100 on
-        # random-32-32-10, the settle step took 6.0 s with them, 0.6 s without)
+        # random-32-32-10, the settle step took 6.0 s with them, 0.9 s without)
         wide, self.bound = self.bound, self.first_bound()
         try:
             slots = self.slots_for(agents, t)
@@ -645,12 +645,13 @@ class Strategies(Steps):
                 if i and self.worth_rebuilding(0):
                     self.rebuild(0)
                 if not self.insert(team[i:i + size], i):
-                    self.log.add("batch", 0, "initial team: a batch cannot be inserted; planning everyone jointly")
-                    self.building = False
-                    self.plain(team)
-                    return
+                    break
+            else:
+                return
         finally:
             self.building = False
+        self.log.add("batch", 0, "initial team: a batch cannot be inserted; planning everyone jointly")
+        self.plain(team)
 
     def insert(self, batch: List[Agent], planned: int) -> bool:
         """Insert one batch of the initial team by the method (an event at t=0)."""

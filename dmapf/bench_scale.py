@@ -206,7 +206,6 @@ def read_events(path: str) -> List[int]:
 def result_columns(row: ScaleRow, instance: str, result: str, base: str) -> Dict[str, str]:
     """Validate a result; its status, validity, metrics and per-event columns."""
     res, rec = checked_result(instance, result, base, on_goal=row.on_goal, horizon=row.horizon)
-    del rec["solved"]
     if res is None:
         return rec
     m = res.metrics  # type: ignore[attr-defined]

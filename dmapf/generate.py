@@ -25,6 +25,7 @@ import functools
 import random
 import sys
 from typing import List, Optional, Sequence, Tuple
+
 from dmapf.report import EventLog, Step
 
 #: the paper's Table 1 families: grid size -> number of existing agents
@@ -89,8 +90,6 @@ def table1(n: int, existing: int, new: int, seed: int, tries: int = 20,
     The check runs the conflict strategy until step 1 fails
     (:func:`step1_fails`); ``check_limit`` seconds bound a run where it does not.
     """
-    from dmapf.app import solve_text as run_text  # the generator plans with dmapf itself
-    from dmapf.options import Options
 
     m = 2 * (n - 1)
     first: Optional[str] = None

@@ -15,8 +15,9 @@ Times inside the Control count from its *epoch* (the time of the rebuild
 that made it): every time written is ``t - epoch`` and every time read is
 shifted back.  clingo interns every symbol for the life of the process, so
 without the shift each rebuild of a long stream would intern ``at(P,V,T)``
-and its kin afresh for ever later times (measured: peak RSS 587 MB after 200
-and 1,613 MB after 1,000 arrivals of the online warehouse stream).
+and its kin afresh for ever later times (measured in-process on the online
+warehouse stream, 900 arrivals: peak RSS 1,621 MB without it, 1,347 MB with
+it; what still grows are the new slots' own symbols).
 """
 from __future__ import annotations
 
