@@ -90,6 +90,8 @@ class Base:
         self.settings: Settings = {}
         self.parts = self.fresh_parts()
         self.bound = self.first_bound()
+        #: agents whose windows grew beyond the event's bound (an unsatisfiable core)
+        self.wider: Dict[Agent, Bound] = {}
         #: each agent's plan before the current event changed it
         self.journal: Dict[Agent, Optional[Cells]] = {}
         #: the plans of the event's delayed or displaced agents before it
@@ -150,8 +152,27 @@ class Base:
         slack = self.opts.slack
         return Bound(slack, None if slack is None else self.opts.corridor)
 
-    def widen(self, why: str, t: int) -> None:
-        """Grow the bound of the current event (raise if it is already full)."""
+    def start_bound(self) -> None:
+        """Every window of a new event (or phase) starts at the first bound."""
+        self.bound = self.first_bound()
+        self.wider = {}
+
+    def bound_of(self, agent: Agent) -> Bound:
+        """The bound of ``agent``'s window: the event's, or its own if that grew further."""
+        own = self.wider.get(agent)
+        return self.bound if own is None or self.bound.covers(own) else own
+
+    def widen(self, why: str, t: int, agents: Sequence[Agent] = ()) -> None:
+        """Grow the bound of ``agents`` (an unsatisfiable core: the others'
+        windows cannot help), or of the whole event if none of them can grow
+        (raise if it is already full)."""
+        grown = [a for a in agents if not self.bound_of(a).full]
+        if grown:
+            for a in grown:
+                self.wider[a] = self.bound_of(a).grow()
+            self.log.add("bound", t, f"{why}: detour bound of {names(grown)} now "
+                                     f"{', '.join(sorted({str(self.wider[a]) for a in grown}))}")
+            return
         if self.bound.full:
             raise Unsolvable(why)
         self.bound = self.bound.grow()
@@ -161,7 +182,7 @@ class Base:
         """Slots (grounded on demand) of ``agents`` at event time ``t``."""
         out: Dict[Agent, int] = {}
         for a in agents:
-            p = self.parts.slot(a, t, self.bound)
+            p = self.parts.slot(a, t, self.bound_of(a))
             if p is None:
                 raise Unsolvable(a)
             out[a] = p
@@ -237,6 +258,8 @@ class Base:
                 best = self.solve(assume, optimize=True, budget=self.opts.expand_budget)
             if best.sat is None:
                 best = self.solve(assume)
+            if best.sat is False:  # which agents' windows are too tight: the slots of a core
+                best.core = self.parts.g.core(assume, [ext("candidate", p) for p in slots.values()]).core
             return best
         finally:
             for sym in switches:
@@ -296,7 +319,8 @@ class Steps(Base):
             if kept:  # a forced plan that cannot be kept at all (it misses its goal): replan it
                 kept = ()
                 continue
-            self.widen(f"step 3c: C={names(conflict)} cannot be planned together", t)
+            self.widen(f"step 3c: C={names(conflict)} cannot be planned together", t,
+                       [a for a in conflict if slots[a] in {sym.arguments[0].number for sym in best.core}])
         self.record.all_proven = self.record.all_proven and best.proven
         self.record.metrics["expansions"] += 1
         plans = self.parts.extract(best, slots)
@@ -349,11 +373,11 @@ class Steps(Base):
         # plan): mostly those of step 1 and 3c again, where the event's bound
         # would ground them anew (measured: 20 joiners into 100 on
         # random-32-32-10, the settle step took 6.0 s with them, 0.9 s without)
-        wide, self.bound = self.bound, self.first_bound()
+        wide, self.bound, wider, self.wider = self.bound, self.first_bound(), self.wider, {}
         try:
             slots = self.slots_for(agents, t)
         finally:
-            self.bound = wide
+            self.bound, self.wider = wide, wider
         self.parts.activate(slots, [a for a in self.state.present(t) if a not in agents], origin=True)
         # with --quality soc the same call minimises the sum of costs below the changes
         switches = [ext("changes_only")] if self.opts.quality != "soc" else []
@@ -448,20 +472,20 @@ class Steps(Base):
         if self.step1(t, initial, [a for a in everyone if a not in initial and a not in kept], kept):
             return
         conflict = list(initial) + [a for a in kept if a not in initial]
-        seen: Set[Tuple[Bound, frozenset]] = set()
+        seen: Set[frozenset] = set()
         while True:
             conflict, done = self.expand(t, conflict, [a for a in everyone if a not in conflict], kept)
             kept = ()
             if done or self.subset(t, conflict, [a for a in everyone if a not in conflict]):
                 self.settle(t, initial)
                 return
-            state = (self.bound, frozenset(conflict))
+            state = frozenset((a, self.bound_of(a)) for a in conflict)
             if state in seen:  # the expansion cycles: the windows are too tight for C
-                if self.bound.full:
+                if all(self.bound_of(a).full for a in conflict):
                     self.log.add("cycle", t, "the expansion cycles: replanning everyone")
                     self.replan_all(t, everyone)
                     return
-                self.widen("the expansion cycles", t)
+                self.widen("the expansion cycles", t, conflict)
             seen.add(state)
 
 
@@ -506,7 +530,7 @@ class Strategies(Steps):
         self.resolve(t, initial)
         everyone = [a for a in self.state.present(t) if a not in initial] + initial
         existing = [a for a in everyone if a not in initial]
-        self.bound = self.first_bound()
+        self.start_bound()
         self.state.also = {a: self.journal[a] for a in existing if self.journal.get(a) is not None}
         try:
             slots = self.slots_for(everyone, t)
@@ -655,7 +679,7 @@ class Strategies(Steps):
 
     def insert(self, batch: List[Agent], planned: int) -> bool:
         """Insert one batch of the initial team by the method (an event at t=0)."""
-        self.bound = self.first_bound()
+        self.start_bound()
         self.journal = {}
         self.log.add("batch", 0, f"initial team: insert {names(batch)} with {planned} agents planned",
                      conflict=tuple(batch), nc=planned)
@@ -681,7 +705,7 @@ class Strategies(Steps):
         """
         lb = max(self.state.distance(self.inst.start[a], self.state.goal[a], 0) or 0 for a in agents)
         self.log.add("plain", 0, f"plain MAPF of {len(agents)} agents, horizon from {lb}")
-        self.bound = self.first_bound()
+        self.start_bound()
         while True:
             slots = self.slots_for(agents, 0)
             self.parts.activate(slots, [])
@@ -915,7 +939,7 @@ class Method(Entries):
 
     def attempt(self, t: int, new: List[Agent], forced: List[Agent], kept: Sequence[Agent] = ()) -> Tuple[str, int]:
         """One try at an event time (raises :class:`Unsolvable`); (status, changed)."""
-        self.bound = self.first_bound()
+        self.start_bound()
         self.journal = {}
         initial = new + [a for a in forced if a not in new]
         kept = [a for a in kept if a not in initial]

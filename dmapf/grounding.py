@@ -97,6 +97,8 @@ class Outcome:
     lower: List[int] = field(default_factory=list)
     #: a stop ended the (anytime) call: ``atoms`` are the best model so far
     stopped: bool = False
+    #: an unsatisfiable call with ``core``: the assumed atoms that together have no model
+    core: List[Symbol] = field(default_factory=list)
 
 
 def graph_facts(inst: Instance) -> str:
@@ -231,6 +233,13 @@ class Grounder:
         self.ground_ms += int((time.monotonic() - started) * 1000)
         return number
 
+    def _named(self, literals: Sequence[int], assumptions: Sequence[Tuple[Symbol, bool]]) -> List[Symbol]:
+        """The assumed atoms whose literals are in ``literals`` (a core)."""
+        failed = set(literals)
+        atoms = self.ctl.symbolic_atoms
+        return [sym for sym, value in assumptions
+                if value and sym in atoms and atoms[sym].literal in failed]
+
     def declare(self, sym: Symbol) -> None:
         """Record an external that a grounded part declared (false until assigned)."""
         self.externals[sym] = False
@@ -283,8 +292,26 @@ class Grounder:
             if core and optimize:
                 self.ctl.configuration.solver.opt_strategy = strategy
 
-    def _solve(self, assumptions: Sequence[Tuple[Symbol, bool]], optimize: bool, anytime: bool) -> Outcome:
-        """The solve call of :meth:`solve`, with the configuration set."""
+    def core(self, assumptions: Sequence[Tuple[Symbol, bool]], assumed: Sequence[Symbol]) -> Outcome:
+        """A satisfiability call in which the true externals ``assumed`` are
+        assumptions instead: if there is no model, ``core`` names those of
+        ``assumptions`` and ``assumed`` that together have none (clasp's
+        unsatisfiable core, not necessarily minimal)."""
+        self.stopper.check()
+        self.ctl.configuration.solve.opt_mode = "ignore"
+        self.ctl.configuration.solve.solve_limit = "umax,umax"
+        for sym in assumed:
+            self.ctl.assign_external(sym, None)
+        try:
+            return self._solve(list(assumptions) + [(sym, True) for sym in assumed], False, False, core=True)
+        finally:
+            for sym in assumed:
+                self.ctl.assign_external(sym, self.externals.get(sym, False))
+
+    def _solve(self, assumptions: Sequence[Tuple[Symbol, bool]], optimize: bool, anytime: bool,
+               core: bool = False) -> Outcome:
+        """The solve call of :meth:`solve`, with the configuration set (``core``:
+        an unsatisfiable call names its failed assumptions)."""
         outcome = Outcome(sat=None)
 
         def on_model(model: clingo.Model) -> None:
@@ -304,6 +331,8 @@ class Grounder:
                         handle.cancel()
                         break
                 res = handle.get()
+                if core and res.unsatisfiable:
+                    outcome.core = self._named(handle.core(), assumptions)
         self.solve_ms += int((time.monotonic() - started) * 1000)
         if res.interrupted and self.stopper.requested():
             if not anytime:

@@ -91,6 +91,10 @@ class Bound:
             return Bound(None, None)
         return Bound(slack, None if self.corridor is None else self.corridor + 1)
 
+    def covers(self, other: "Bound") -> bool:
+        """Whether this bound is at least as wide as ``other`` (bounds grow along one chain)."""
+        return self.slack is None or (other.slack is not None and self.slack >= other.slack)
+
     @property
     def full(self) -> bool:
         """No bound at all: the windows are exact."""
