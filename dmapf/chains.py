@@ -12,7 +12,7 @@ over plain dicts; nothing talks to clingo.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Dict, List, Tuple
+from typing import AbstractSet, Dict, List, Optional, Set, Tuple
 
 from clingo.symbol import Symbol
 
@@ -43,25 +43,35 @@ def cover(entries: List[Entry], lo: int, hi: int) -> List[Entry]:
     return pieces
 
 
-def lookup(chain: Chain, v: Symbol, lo: int, hi: int) -> List[Entry]:
-    """The latest entries of ``chain`` covering ``v`` at ``lo..hi``."""
+def _live(entries: List[Entry], gone: AbstractSet[int], since: Optional[int] = None) -> List[Entry]:
+    """``entries`` without those of released parts (``gone``) and, with
+    ``since``, those that end before it; pruned in place."""
+    stale = since is not None and bool(entries) and entries[0][1] < since
+    if stale or (gone and any(e[2] in gone for e in entries)):
+        entries[:] = [e for e in entries if (since is None or e[1] >= since) and e[2] not in gone]
+    return entries
+
+
+def lookup(chain: Chain, v: Symbol, lo: int, hi: int, gone: AbstractSet[int] = frozenset()) -> List[Entry]:
+    """The latest entries of ``chain`` covering ``v`` at ``lo..hi`` (none of the parts ``gone``)."""
     entries = chain.get(v)
-    return cover(entries, lo, hi) if entries else []
+    return cover(_live(entries, gone), lo, hi) if entries else []
 
 
-def link(chain: Chain, v: Symbol, lo: int, hi: int, part: int, since: int) -> List[Entry]:
+def link(chain: Chain, v: Symbol, lo: int, hi: int, part: int, since: int,
+         gone: AbstractSet[int] = frozenset()) -> List[Entry]:
     """Append ``part`` to ``v``'s chain; return its predecessors.
 
-    Entries that end before ``since`` can never be joined again (every new
-    part starts at or after the current event time) and are dropped.
+    Entries that end before ``since`` can never be joined again, and those of
+    released parts (``gone``: their atoms are false for good) need not be:
+    both are dropped.  What a dropped entry's successors derive stays sound,
+    as the latest remaining entry's chain atoms cover every earlier part.
     """
     entries = chain.get(v)
     if entries is None:
         chain[v] = [(lo, hi, part)]
         return []
-    if entries and entries[0][1] < since:
-        entries[:] = [e for e in entries if e[1] >= since]
-    pieces = cover(entries, lo, hi)
+    pieces = cover(_live(entries, gone, since), lo, hi)
     entries.append((lo, hi, part))
     return pieces
 
@@ -72,6 +82,9 @@ class Chains:
 
     vertex: Chain = field(default_factory=dict)
     cross: Chain = field(default_factory=dict)
+    #: released parts (slots whose ``candidate`` and plan versions whose
+    #: ``fixed`` external is released): their entries are dropped when met
+    gone: Set[int] = field(default_factory=set)
 
 
 #: the predicate names of the links a part gets: own vertex chain, own
@@ -90,13 +103,13 @@ def links(lines: List[str], ident: int, v: Symbol, sv: str, lo: int, hi: int, fi
     ``str(v)``.
     """
     prev, xprev, oprev, oxprev = names
-    for a, b, q in link(own.vertex, v, lo, hi, ident, since):
+    for a, b, q in link(own.vertex, v, lo, hi, ident, since, own.gone):
         lines.append(f"{prev}({ident},{sv},{a},{b},{q}).")
-    for a, b, q in lookup(other.vertex, v, lo, hi):
+    for a, b, q in lookup(other.vertex, v, lo, hi, other.gone):
         lines.append(f"{oprev}({ident},{sv},{a},{b},{q}).")
     xlo, xhi = max(lo, first + 1), min(hi + 1, last)
     if xlo <= xhi:
-        for a, b, q in link(own.cross, v, xlo, xhi, ident, since):
+        for a, b, q in link(own.cross, v, xlo, xhi, ident, since, own.gone):
             lines.append(f"{xprev}({ident},{sv},{a},{b},{q}).")
-        for a, b, q in lookup(other.cross, v, xlo, xhi):
+        for a, b, q in lookup(other.cross, v, xlo, xhi, other.gone):
             lines.append(f"{oxprev}({ident},{sv},{a},{b},{q}).")

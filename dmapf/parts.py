@@ -195,6 +195,7 @@ class Parts:
             j = self.version.pop(agent)
             self.dead += len(self.holds[j][1])
             self.g.release(ext("fixed", j))
+            self.hold_chains.gone.add(j)
 
     # -- links, budgets, horizons ----------------------------------------------
     def _keep(self, p: int, j: int) -> Symbol:
@@ -323,6 +324,7 @@ class Parts:
                 if ext("candidate", slot.id) in self.g.externals:
                     self.dead += slot.positions
                 self.g.release(ext("candidate", slot.id))
+                self.slot_chains.gone.add(slot.id)
                 self.g.release(ext("penalize", slot.id))
         self._slot_cache = {k: p for k, p in self._slot_cache.items() if self.slots[p].t0 > t}
         self.origin = {}
