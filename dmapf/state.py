@@ -292,8 +292,12 @@ class State:
         deadline = te if bound.slack is None else min(te, t0 + d2[v0] + bound.slack)
         cells = self._cells(range(len(g.verts)), d1, d2, t0, te, deadline, goal)
         if bound.corridor is not None and sum(hi - lo + 1 for lo, hi in cells.values()) > CORRIDOR_FROM:
-            route = shortest_route(g, v0, self._around_parked(agent, t0, v0, d2, bound))
-            cells = self._cells(near(g, route, bound.corridor), d1, d2, t0, te, deadline, goal)
+            around, extra = self._around_parked(agent, t0, v0, d2, bound)
+            lane = near(g, shortest_route(g, v0, around), bound.corridor)
+            if extra:  # the way around parked agents is longer than the slack: both lanes, and the time for it
+                lane = list(dict.fromkeys(lane + near(g, shortest_route(g, v0, d2), bound.corridor)))
+                deadline = min(te, deadline + extra)
+            cells = self._cells(lane, d1, d2, t0, te, deadline, goal)
         return self._with_current(agent, t0, te, cells)
 
     def _cells(self, lane: Iterable[int], d1: List[int], d2: List[int], t0: int, te: int,
@@ -312,12 +316,13 @@ class State:
                 cells[g.verts[i]] = (t0 + a, hi)
         return cells
 
-    def _around_parked(self, agent: Agent, t0: int, v0: int, d2: List[int], bound: Bound) -> List[int]:
+    def _around_parked(self, agent: Agent, t0: int, v0: int, d2: List[int], bound: Bound) -> Tuple[List[int], int]:
         """Distances to the goal for the corridor's route: around the cells where
-        other agents park for good, if that detour fits the slack; else ``d2``."""
+        other agents park for good, else ``d2``; and how many steps longer than
+        the slack allows that way is (0 if it fits)."""
         g, goal = self.graph, self.goal[agent]
         if self.vanish:
-            return d2
+            return d2, 0
         # where the others stay for good: the ends of their plans (also
         # avoiding the goals of agents not planned yet measured 2.3x slower)
         parked = {g.index[cells[max(cells)]] for b, cells in self.plan.items()
@@ -325,11 +330,11 @@ class State:
         parked.discard(g.index[goal])
         parked.discard(v0)
         if not parked:
-            return d2
+            return d2, 0
         around = bfs(g.pred, g.index[goal], parked | {g.index[v] for v in self.blocked_at(t0)})
-        if 0 <= around[v0] <= d2[v0] + (bound.slack or 0):
-            return around
-        return d2
+        if around[v0] < 0:
+            return d2, 0
+        return around, max(0, around[v0] - d2[v0] - (bound.slack or 0))
 
     def _with_current(self, agent: Agent, t0: int, te: int, cells: Window) -> Window:
         """Widen a window so that the agent's current plan (and its plan in
