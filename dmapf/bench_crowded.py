@@ -9,7 +9,11 @@ seed, and cached in ``bench-results/crowded-instances/``):
   the existing plans are first answer sets that wander, the new agents go
   corner to corner;
 * ``warehouse`` -- the MovingAI warehouse map (../shared/benchmarks) with
-  100-200 existing agents whose plans execute and 10-20 joining at t=10.
+  100-200 existing agents whose plans execute and 10-20 joining at t=10;
+* ``aisles`` -- robots parked in narrow aisles and one new robot per aisle
+  passing them all (:func:`dmapf.generate.aisles`): the minimum subset is
+  every parked robot, so ``enumerate`` tries thousands of subsets; run with
+  ``--slack 16``, so that a parked robot may wait in its pocket.
 
 Every strategy runs in its own ``dmapf`` child (:func:`dmapf.bench.run_child`),
 every plan is validated, one CSV line per (row, strategy) is appended
@@ -64,6 +68,8 @@ class Row:
     existing: int
     new: int
     seed: int
+    #: dmapf options every strategy of the row runs with
+    options: Tuple[str, ...] = ()
 
     @property
     def group(self) -> str:
@@ -80,6 +86,9 @@ def all_rows() -> List[Row]:
                                    ("warehouse", 0, 200, 20, (1,))):
         size = "wh" if family == "warehouse" else f"{n}x{n}"
         rows += [Row(f"{family}-{size}-{e}+{k}-s{s}", family, n, e, k, s) for s in seeds]
+    for count, parked in ((2, 3), (2, 4), (3, 3)):  # aisles of 16 cells
+        rows += [Row(f"aisles-{count}x16-{count * parked}+{count}-s{s}", "aisles", 16, count * parked, count, s,
+                     ("--slack", "16")) for s in (1, 2, 3)]
     return rows
 
 
@@ -91,6 +100,8 @@ def instance_text(row: Row, data: str) -> str:
         return generate.dense(row.n, row.existing, row.new, row.seed)
     if row.family == "seed":
         return generate.table1(row.n, row.existing, row.new, row.seed, tries=20)
+    if row.family == "aisles":
+        return generate.aisles(row.new, row.existing // row.new, row.n, row.seed)
     return generate.warehouse(os.path.join(data, WAREHOUSE[0]), os.path.join(data, WAREHOUSE[1]),
                               row.existing, row.new, row.seed)
 
@@ -115,7 +126,7 @@ def run_strategy(row: Row, instance: str, strategy: str, limit: float, workdir: 
                  cmd: Sequence[str]) -> Dict[str, str]:
     """One strategy on one instance in a child process; its CSV record."""
     os.makedirs(workdir, exist_ok=True)
-    args = list(cmd) + [instance] + ARGS.get(strategy, ["--strategy", strategy])
+    args = list(cmd) + [instance] + ARGS.get(strategy, ["--strategy", strategy]) + list(row.options)
     rec = {c: "" for c in COLUMNS}
     rec.update(row=row.id, family=row.family, n=str(row.n), existing=str(row.existing), new=str(row.new),
                seed=str(row.seed), strategy=strategy, **provenance(limit))

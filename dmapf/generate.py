@@ -12,10 +12,15 @@
   goals instead of wandering) and the K new agents have random tasks.
 * :func:`warehouse` -- a MovingAI warehouse map with E existing agents whose
   plans execute and K agents joining at time T (scenario rows).
+* :func:`aisles` -- robots parked in narrow aisles with side pockets, and one
+  new robot per aisle that has to pass them all: every parked robot of an
+  aisle must step aside, so the minimum subset is large (the subset search
+  of step 3a is what the instance exercises).
 
 Command line: ``python -m dmapf.generate table1 N E K --seed S``,
 ``python -m dmapf.generate dense N E K --seed S``,
-``python -m dmapf.generate warehouse MAP SCEN E K --seed S`` or
+``python -m dmapf.generate warehouse MAP SCEN E K --seed S``,
+``python -m dmapf.generate aisles AISLES PARKED LENGTH --seed S`` or
 ``python -m dmapf.generate plain N A --makespan M --seed S``.
 """
 from __future__ import annotations
@@ -282,6 +287,45 @@ def prioritised(inst, agents: Sequence) -> Optional[dict]:
     return plans
 
 
+def aisles(count: int, parked: int, length: int, seed: int) -> str:
+    """``count`` aisles of ``length`` cells, each with ``parked`` robots parked
+    in it for good and one new robot (at t=0) going from one end to the other.
+
+    Aisle i is row 3i+1 of a ``length`` x 3·count grid; below it, row 3i has
+    a pocket at every odd x (walls at even x), above it row 3i+2 is a wall.
+    The parked robots stand at random odd x (seeded), so each has a pocket to
+    step into; the new robots of even aisles go left to right, the others
+    right to left.  The makespan is 3·length.  Step 1 fails, step 3c hits
+    every parked robot, and the only subset that resolves the conflicts is
+    all of them with the new robots.  The windows must let a parked robot
+    wait in its pocket until the new one has passed (``--slack 16`` for
+    length 16; the first bound of 4 makes step 3c widen them instead).
+    """
+    if count < 1 or length < 4 or not 0 <= parked <= (length - 2) // 2:
+        raise ValueError(f"aisles: need count >= 1, length >= 4 and 0 <= parked <= {(length - 2) // 2}")
+    rng = random.Random(seed)
+    walls = [(x, 3 * i) for i in range(count) for x in range(0, length, 2)]
+    walls += [(x, 3 * i + 2) for i in range(count) for x in range(length)]
+    makespan = 3 * length
+    lines = [f"% aisles: {count} aisles of {length} cells, {parked} robots parked in each, one new robot "
+             f"per aisle, makespan {makespan}, seed {seed}",
+             f"grid({length},{3 * count}).",
+             "obstacle(" + ";".join(f"({x},{y})" for x, y in sorted(walls)) + ").",
+             f"agent(1..{count * (parked + 1)}).", f"makespan({makespan})."]
+    agent = 0
+    for i in range(count):
+        for x in sorted(rng.sample(range(1, length - 1, 2), parked)):
+            agent += 1
+            cell = f"({x},{3 * i + 1})"
+            lines.append(f"start({agent},{cell}). goal({agent},{cell}).")
+            lines.append("".join(f"path({agent},{t},{cell}). " for t in range(makespan + 1)))
+    for i in range(count):
+        agent += 1
+        a, b = (0, length - 1) if i % 2 == 0 else (length - 1, 0)
+        lines.append(f"start({agent},({a},{3 * i + 1})). goal({agent},({b},{3 * i + 1})).")
+    return "\n".join(lines) + "\n"
+
+
 def main(argv: Optional[Sequence[str]] = None) -> None:
     """``python -m dmapf.generate``: write an instance on stdout."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
@@ -304,6 +348,11 @@ def main(argv: Optional[Sequence[str]] = None) -> None:
     wh.add_argument("new", type=int)
     wh.add_argument("--join-time", type=int, default=10)
     wh.add_argument("--seed", type=int, default=1)
+    ai = sub.add_parser("aisles", help="robots parked in narrow aisles, one new robot per aisle passing them")
+    ai.add_argument("count", type=int, help="aisles")
+    ai.add_argument("parked", type=int, help="robots parked in each aisle")
+    ai.add_argument("length", type=int, help="cells per aisle")
+    ai.add_argument("--seed", type=int, default=1)
     pl = sub.add_parser("plain", help="random plain MAPF")
     pl.add_argument("n", type=int, help="grid size")
     pl.add_argument("agents", type=int)
@@ -317,6 +366,8 @@ def main(argv: Optional[Sequence[str]] = None) -> None:
         sys.stdout.write(dense(ns.n, ns.existing, ns.new, ns.seed))
     elif ns.kind == "warehouse":
         sys.stdout.write(warehouse(ns.map, ns.scen, ns.existing, ns.new, ns.seed, ns.join_time))
+    elif ns.kind == "aisles":
+        sys.stdout.write(aisles(ns.count, ns.parked, ns.length, ns.seed))
     else:
         sys.stdout.write(plain(ns.n, ns.agents, ns.seed, ns.makespan, ns.density))
 

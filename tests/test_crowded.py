@@ -13,7 +13,7 @@ import pytest
 from conftest import ROOT, load_text, solve_and_validate
 from dmapf import bench_crowded
 from dmapf.checks import conflicts
-from dmapf.generate import prioritised
+from dmapf.generate import aisles, prioritised
 from dmapf.result import Result
 from dmapf.validate import validate
 from test_conflict import SEED39, SEEDS, check_subset_minimal, conflict_spec, run_recorded, spec_from_text
@@ -110,10 +110,29 @@ def test_report_compares_with_min_change() -> None:
 
 def test_rows_are_the_issue_families() -> None:
     rows = bench_crowded.all_rows()
-    assert {r.family for r in rows} == {"dense", "seed", "warehouse"}
+    assert {r.family for r in rows} == {"dense", "seed", "warehouse", "aisles"}
     dense = [r for r in rows if r.family == "dense"]
     assert all(r.n in (16, 20) and 60 <= r.existing <= 100 and 4 <= r.new <= 16 for r in dense)
     wh = [r for r in rows if r.family == "warehouse"]
     assert all(100 <= r.existing <= 200 and 10 <= r.new <= 20 for r in wh)
     assert len({r.id for r in rows}) == len(rows)
 
+
+
+@pytest.mark.parametrize("strategy", ["conflict", "enumerate"])
+def test_aisles_need_every_parked_robot(strategy: str) -> None:
+    """The aisles family: the one new robot must pass all 3 parked robots, so the
+    minimum subset is all of them; ``enumerate`` tries every smaller subset of C
+    first (C(4,1) + C(4,2) + C(4,3) before the one of size 3 that works)."""
+    text = aisles(1, 3, 10, seed=1)
+    res, _ = solve_and_validate(text, strategy=strategy, slack=16)
+    assert res.status == "solved"
+    assert res.metrics["subset"] == 3 and res.metrics["conflict_set"] == 4
+    assert sorted(a.number for a in res.changed) == [1, 2, 3]
+    if strategy == "enumerate":
+        assert res.metrics["subsets_tried"] >= 4 + 6 + 1
+
+
+def test_aisles_refuses_impossible_layouts() -> None:
+    with pytest.raises(ValueError):
+        aisles(1, 5, 10, seed=1)  # only 4 pockets in 10 cells
