@@ -77,9 +77,11 @@ class Stopper:
         """Whether the run should stop now."""
         return self.flag or (self.deadline is not None and time.monotonic() > self.deadline)
 
-    def check(self) -> None:
-        """Raise :class:`Stopped` if the run should stop."""
-        if self.requested():
+    def check(self, cost: float = 0.0) -> None:
+        """Raise :class:`Stopped` if the run should stop, or if a step that
+        takes about ``cost`` seconds and cannot be interrupted (grounding a
+        part) would end past the time limit."""
+        if self.requested() or (cost and self.deadline is not None and time.monotonic() + cost > self.deadline):
             raise Stopped()
 
 
@@ -217,10 +219,12 @@ class Grounder:
         stats = self.ctl.statistics
         return {"accu": stats["accu"], "problem": stats["problem"]["lp"]}
 
-    def ground(self, facts: str, parts: List[Tuple[str, Sequence[Symbol]]], check: bool = True) -> int:
-        """Add ``facts`` as a fresh part and ground it with ``parts``; its number."""
+    def ground(self, facts: str, parts: List[Tuple[str, Sequence[Symbol]]], check: bool = True,
+               cost: float = 0.0) -> int:
+        """Add ``facts`` as a fresh part and ground it with ``parts``; its number
+        (``cost``: the seconds it is expected to take, see :meth:`Stopper.check`)."""
         if check:
-            self.stopper.check()
+            self.stopper.check(cost)
         started = time.monotonic()
         number = self.nparts
         name = f"data_{number}"

@@ -32,6 +32,12 @@ from .state import Bound, Cells, State, Window, stays
 
 Agent = Symbol
 
+#: seconds of grounding per position of a slot, to decide whether a slot can
+#: be grounded before the time limit (measured: 20-100 us on the warehouse,
+#: more for huge slots among many plans: 60 s for one agent with no bound
+#: among 220 on the warehouse map)
+GROUND_SECONDS_PER_POSITION = 40e-6
+
 
 @dataclass
 class Slot:
@@ -119,7 +125,9 @@ class Parts:
             v = state.plan[agent][held]
             cells[v] = (t0, cells[v][1])
         p = len(self.slots)
-        self.slots.append(Slot(p, agent, t0, cells, sum(hi - lo + 1 for lo, hi in cells.values())))
+        slot = Slot(p, agent, t0, cells, sum(hi - lo + 1 for lo, hi in cells.values()))
+        self.g.stopper.check(slot.positions * GROUND_SECONDS_PER_POSITION)  # a stop can't interrupt gringo
+        self.slots.append(slot)
         self._slot_cache[key] = p
         self.g.ground(self._slot_facts(p, agent, t0, cells), [("slot", [Number(p)])])
         self.g.declare(ext("candidate", p))

@@ -136,3 +136,30 @@ def test_aisles_need_every_parked_robot(strategy: str) -> None:
 def test_aisles_refuses_impossible_layouts() -> None:
     with pytest.raises(ValueError):
         aisles(1, 5, 10, seed=1)  # only 4 pockets in 10 cells
+
+
+def test_windows_grow_for_an_unsatisfiable_core_only() -> None:
+    """At the first bound a parked robot must be back within 4 steps, so step 3c
+    cannot plan C together; the bound grows only for the agents of a core, not
+    for all of C, and the event is still solved (and valid)."""
+    from dmapf.report import EventLog
+
+    log = EventLog()
+    res, _ = solve_and_validate(aisles(1, 3, 10, seed=1), log=log)
+    assert res.status == "solved"
+    conflict = max((len(s.conflict) for s in log.steps if s.kind == "expand"), default=0)
+    grown = [s.text for s in log.steps if s.kind == "bound"]
+    assert grown and all("detour bound of {" in text for text in grown), grown
+    sizes = [len(text.split("detour bound of {", 1)[1].split("}", 1)[0].split(",")) for text in grown]
+    assert min(sizes) < conflict, (grown, conflict)
+
+
+def test_no_slot_is_started_past_the_time_limit() -> None:
+    """A part that cannot be interrupted is not started when it would end past the limit."""
+    from dmapf.grounding import Stopped, Stopper
+
+    stopper = Stopper(time_limit=5.0)
+    stopper.check(cost=1.0)
+    with pytest.raises(Stopped):
+        stopper.check(cost=10.0)
+    Stopper(time_limit=None).check(cost=1e9)  # no limit: nothing to predict

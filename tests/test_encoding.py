@@ -452,8 +452,11 @@ class Recorder:
     """A stand-in for the Grounder: it records the facts it is asked to ground."""
 
     def __init__(self) -> None:
+        from dmapf.grounding import Stopper
+
         self.written: List[str] = []
         self.externals: Dict[Symbol, bool] = {}
+        self.stopper = Stopper(None)
 
     def ground(self, facts: str, parts) -> int:
         self.written.extend(facts.splitlines())
