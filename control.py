@@ -164,16 +164,14 @@ class Base:
 
     def widen(self, why: str, t: int, agents: Sequence[Agent] = ()) -> None:
         """Grow the bound of ``agents`` (an unsatisfiable core: the others'
-        windows cannot help), the tightest of them first; or of the whole
-        event if none of them can grow (raise if it is already full).
+        windows cannot help), or of the whole event if none of them can grow
+        (raise if it is already full).
 
-        The tightest first: a slot without any bound on the warehouse map,
-        among 220 agents, took 60 s to ground, where one of the next bound
-        took about a second.
+        All of them at once: growing only the tightest first took 84 s
+        instead of 32 s on KRR-SU's room20x20 (Instance1, input1), the
+        expansion cycling through more rounds.
         """
         grown = [a for a in agents if not self.bound_of(a).full]
-        least = min((self.bound_of(a).slack for a in grown), default=None)
-        grown = [a for a in grown if self.bound_of(a).slack == least]
         if grown:
             for a in grown:
                 self.wider[a] = self.bound_of(a).grow()

@@ -33,10 +33,10 @@ from .state import Bound, Cells, State, Window, stays
 Agent = Symbol
 
 #: seconds of grounding per position of a slot, to decide whether a slot can
-#: be grounded before the time limit (measured: 20-100 us on the warehouse,
-#: more for huge slots among many plans: 60 s for one agent with no bound
-#: among 220 on the warehouse map)
-GROUND_SECONDS_PER_POSITION = 40e-6
+#: be grounded before the time limit: the upper end of what was measured
+#: (17 us alone, 35-100 us in runs on the warehouse; huge slots among many
+#: plans are the slowest: about 60 s for one agent with no bound among 220)
+GROUND_SECONDS_PER_POSITION = 100e-6
 
 
 @dataclass
