@@ -324,8 +324,9 @@ class Steps(Base):
             if kept:  # a forced plan that cannot be kept at all (it misses its goal): replan it
                 kept = ()
                 continue
+            failed = {sym.arguments[0].number for sym in best.core}  # candidate(P) or replan(P)
             self.widen(f"step 3c: C={names(conflict)} cannot be planned together", t,
-                       [a for a in conflict if slots[a] in {sym.arguments[0].number for sym in best.core}])
+                       [a for a in conflict if slots[a] in failed])
         self.record.all_proven = self.record.all_proven and best.proven
         self.record.metrics["expansions"] += 1
         plans = self.parts.extract(best, slots)

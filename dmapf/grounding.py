@@ -99,7 +99,7 @@ class Outcome:
     lower: List[int] = field(default_factory=list)
     #: a stop ended the (anytime) call: ``atoms`` are the best model so far
     stopped: bool = False
-    #: an unsatisfiable call with ``core``: the assumed atoms that together have no model
+    #: an unsatisfiable :meth:`Grounder.core` call: the assumed atoms that together have no model
     core: List[Symbol] = field(default_factory=list)
 
 
@@ -219,12 +219,10 @@ class Grounder:
         stats = self.ctl.statistics
         return {"accu": stats["accu"], "problem": stats["problem"]["lp"]}
 
-    def ground(self, facts: str, parts: List[Tuple[str, Sequence[Symbol]]], check: bool = True,
-               cost: float = 0.0) -> int:
-        """Add ``facts`` as a fresh part and ground it with ``parts``; its number
-        (``cost``: the seconds it is expected to take, see :meth:`Stopper.check`)."""
+    def ground(self, facts: str, parts: List[Tuple[str, Sequence[Symbol]]], check: bool = True) -> int:
+        """Add ``facts`` as a fresh part and ground it with ``parts``; its number."""
         if check:
-            self.stopper.check(cost)
+            self.stopper.check()
         started = time.monotonic()
         number = self.nparts
         name = f"data_{number}"
@@ -307,15 +305,15 @@ class Grounder:
         for sym in assumed:
             self.ctl.assign_external(sym, None)
         try:
-            return self._solve(list(assumptions) + [(sym, True) for sym in assumed], False, False, core=True)
+            return self._solve(list(assumptions) + [(sym, True) for sym in assumed], False, False, name_core=True)
         finally:
             for sym in assumed:
                 self.ctl.assign_external(sym, self.externals.get(sym, False))
 
     def _solve(self, assumptions: Sequence[Tuple[Symbol, bool]], optimize: bool, anytime: bool,
-               core: bool = False) -> Outcome:
-        """The solve call of :meth:`solve`, with the configuration set (``core``:
-        an unsatisfiable call names its failed assumptions)."""
+               name_core: bool = False) -> Outcome:
+        """The solve call of :meth:`solve` or :meth:`core`, with the configuration
+        set (``name_core``: an unsatisfiable call names its failed assumptions)."""
         outcome = Outcome(sat=None)
 
         def on_model(model: clingo.Model) -> None:
@@ -335,7 +333,7 @@ class Grounder:
                         handle.cancel()
                         break
                 res = handle.get()
-                if core and res.unsatisfiable:
+                if name_core and res.unsatisfiable:
                     outcome.core = self._named(handle.core(), assumptions)
         self.solve_ms += int((time.monotonic() - started) * 1000)
         if res.interrupted and self.stopper.requested():
