@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import threading
 import time
 from dataclasses import dataclass, field
 from typing import Any, Dict, Iterator, List, Optional, Sequence, Tuple
@@ -77,11 +78,9 @@ class Stopper:
         """Whether the run should stop now."""
         return self.flag or (self.deadline is not None and time.monotonic() > self.deadline)
 
-    def check(self, cost: float = 0.0) -> None:
-        """Raise :class:`Stopped` if the run should stop, or if a step that
-        takes about ``cost`` seconds and cannot be interrupted (grounding a
-        part) would end past the time limit."""
-        if self.requested() or (cost and self.deadline is not None and time.monotonic() + cost > self.deadline):
+    def check(self) -> None:
+        """Raise :class:`Stopped` if the run should stop."""
+        if self.requested():
             raise Stopped()
 
 
@@ -123,6 +122,17 @@ def load_dl_theory(ctl: clingo.Control) -> Any:
     with clingo.ast.ProgramBuilder(ctl) as builder:
         clingo.ast.parse_files([RETIME_ENCODING], lambda stm: theory.rewrite_ast(stm, builder.add))
     return theory
+
+
+#: Grounders whose Control a stop left grounding: kept alive, as freeing a
+#: Control while gringo works in it would crash the process
+_ABANDONED: List["Grounder"] = []
+
+
+def left_running() -> bool:
+    """Whether a stop left gringo grounding in some Control: the process must
+    then end with ``os._exit`` once its result is out, without freeing it."""
+    return any(g.abandoned for g in _ABANDONED)
 
 
 Leaf = Tuple[Tuple[Any, ...], str]
@@ -206,6 +216,8 @@ class Grounder:
         self.theory = load_dl_theory(self.ctl) if retime else None
         self.nparts = 0
         self.externals: Dict[Symbol, bool] = {}
+        #: a grounding a stop left running (gringo cannot be interrupted): the Control is not touched again
+        self.busy: Optional[threading.Thread] = None
         self.ground_ms = 0
         self.solve_ms = 0
         self.solve_calls = 0
@@ -214,26 +226,61 @@ class Grounder:
     def statistics(self) -> Dict[str, Any]:
         """clasp's statistics of this Control summed over its solve calls, and
         the size of its program (empty unless ``--stats``)."""
-        if self.ctl.configuration.stats == "0" or not self.solve_calls:
+        if self.abandoned or self.ctl.configuration.stats == "0" or not self.solve_calls:
             return {}
         stats = self.ctl.statistics
         return {"accu": stats["accu"], "problem": stats["problem"]["lp"]}
 
+    @property
+    def abandoned(self) -> bool:
+        """Whether a stop left a grounding running in this Control."""
+        return self.busy is not None and self.busy.is_alive()
+
     def ground(self, facts: str, parts: List[Tuple[str, Sequence[Symbol]]], check: bool = True) -> int:
-        """Add ``facts`` as a fresh part and ground it with ``parts``; its number."""
+        """Add ``facts`` as a fresh part and ground it with ``parts``; its number.
+
+        gringo cannot be interrupted, so it grounds in a worker thread while
+        this one watches the :class:`Stopper` (as :meth:`_solve` does): a
+        stop during a long part raises :class:`Stopped` at once, and the
+        part goes on in the background until the process exits (the run
+        only writes its result after a stop; the Control is abandoned).
+        """
         if check:
             self.stopper.check()
+        self._usable()
         started = time.monotonic()
         number = self.nparts
         name = f"data_{number}"
         self.nparts += 1
         with clingo_call(self.stopper):
             self.ctl.add(name, [], facts)
-            self.ctl.ground([(name, [])] + list(parts))
+            self._watched(lambda: self.ctl.ground([(name, [])] + list(parts)))
         if self.theory is not None:
             self.theory.prepare(self.ctl)
         self.ground_ms += int((time.monotonic() - started) * 1000)
         return number
+
+    def _watched(self, call: Any) -> None:
+        """Run ``call`` in a worker thread, polling the stopper every 50 ms."""
+        failed: List[BaseException] = []
+
+        def work() -> None:
+            try:
+                call()
+            except BaseException as err:  # re-raised in the caller's thread
+                failed.append(err)
+
+        worker = threading.Thread(target=work, name="dmapf-ground", daemon=True)
+        worker.start()
+        worker.join(0.05)
+        while worker.is_alive():
+            if self.stopper.requested():
+                self.busy = worker
+                _ABANDONED.append(self)
+                raise Stopped()
+            worker.join(0.05)
+        if failed:
+            raise failed[0]
 
     def _named(self, literals: Sequence[int], assumptions: Sequence[Tuple[Symbol, bool]]) -> List[Symbol]:
         """The assumed atoms whose literals are in ``literals`` (a core)."""
@@ -242,6 +289,11 @@ class Grounder:
         return [sym for sym, value in assumptions
                 if value and sym in atoms and atoms[sym].literal in failed]
 
+    def _usable(self) -> None:
+        """Raise :class:`Stopped` if a stop left a grounding running in the Control."""
+        if self.abandoned:
+            raise Stopped()
+
     def declare(self, sym: Symbol) -> None:
         """Record an external that a grounded part declared (false until assigned)."""
         self.externals[sym] = False
@@ -249,6 +301,7 @@ class Grounder:
     def set(self, sym: Symbol, value: bool) -> None:
         """Assign an external, only if its value changes."""
         if self.externals.get(sym, False) != value:
+            self._usable()
             self.ctl.assign_external(sym, value)
             self.externals[sym] = value
 
@@ -260,11 +313,13 @@ class Grounder:
         ``limit(R,K)`` only adds constraints, so the solver leaves it
         false unless an assumption makes it true.
         """
+        self._usable()
         self.ctl.assign_external(sym, None)
 
     def release(self, sym: Symbol) -> None:
         """Release an external for good (it becomes false)."""
         if sym in self.externals:
+            self._usable()
             self.ctl.release_external(sym)
             del self.externals[sym]
 
@@ -279,6 +334,7 @@ class Grounder:
         ``stopped`` set, instead of raising :class:`Stopped`.
         """
         self.stopper.check()
+        self._usable()
         conf = self.ctl.configuration.solve
         conf.opt_mode = "opt" if optimize else "ignore"
         conf.solve_limit = str(budget) if budget else "umax,umax"
@@ -300,6 +356,7 @@ class Grounder:
         ``assumptions`` and ``assumed`` that together have none (clasp's
         unsatisfiable core, not necessarily minimal)."""
         self.stopper.check()
+        self._usable()
         self.ctl.configuration.solve.opt_mode = "ignore"
         self.ctl.configuration.solve.solve_limit = "umax,umax"
         for sym in assumed:

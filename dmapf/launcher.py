@@ -10,11 +10,14 @@ repository's own venv.
 """
 from __future__ import annotations
 
+import os
 import sys
 
 import clingo
 import clingo.script
 from clingo.application import Application, clingo_main
+
+from .grounding import left_running
 
 
 class _Clingo(Application):
@@ -27,7 +30,12 @@ class _Clingo(Application):
 def main() -> None:
     """Entry point of ``dmapf-clingo`` (and of ``.venv/bin/clingo``, a link made by ``make setup``)."""
     clingo.script.enable_python()
-    sys.exit(clingo_main(_Clingo(), sys.argv[1:]))
+    code = clingo_main(_Clingo(), sys.argv[1:])
+    if left_running():  # a stop left gringo grounding in the method's Control: do not free it
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    sys.exit(code)
 
 
 if __name__ == "__main__":

@@ -32,13 +32,6 @@ from .state import Bound, Cells, State, Window, stays
 
 Agent = Symbol
 
-#: seconds of grounding per position of a slot, to decide whether a slot can
-#: be grounded before the time limit: the upper end of what was measured
-#: (17 us alone, 35-100 us in runs on the warehouse; huge slots among many
-#: plans are the slowest: about 60 s for one agent with no bound among 220)
-GROUND_SECONDS_PER_POSITION = 100e-6
-
-
 @dataclass
 class Slot:
     """One grounded planning part: ``agent`` replanned from ``t0``."""
@@ -126,7 +119,6 @@ class Parts:
             cells[v] = (t0, cells[v][1])
         p = len(self.slots)
         slot = Slot(p, agent, t0, cells, sum(hi - lo + 1 for lo, hi in cells.values()))
-        self.g.stopper.check(slot.positions * GROUND_SECONDS_PER_POSITION)  # a stop can't interrupt gringo
         self._supersede(agent, t0)
         self.slots.append(slot)
         self._slot_cache[key] = p

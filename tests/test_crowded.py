@@ -152,14 +152,3 @@ def test_windows_grow_for_an_unsatisfiable_core_only() -> None:
     assert grown and all("detour bound of {" in text for text in grown), grown
     sizes = [len(text.split("detour bound of {", 1)[1].split("}", 1)[0].split(",")) for text in grown]
     assert min(sizes) < conflict, (grown, conflict)
-
-
-def test_no_slot_is_started_past_the_time_limit() -> None:
-    """A part that cannot be interrupted is not started when it would end past the limit."""
-    from dmapf.grounding import Stopped, Stopper
-
-    stopper = Stopper(time_limit=5.0)
-    stopper.check(cost=1.0)
-    with pytest.raises(Stopped):
-        stopper.check(cost=10.0)
-    Stopper(time_limit=None).check(cost=1e9)  # no limit: nothing to predict

@@ -138,3 +138,25 @@ def test_a_signal_while_reading_a_large_instance_stops_at_once(tmp_path: Path) -
     _, err = proc.communicate(timeout=BOUND)
     assert proc.returncode == 1 and "stopped while reading" in err and "Traceback" not in err, err
     assert not out.exists()
+
+
+def test_a_stop_during_a_long_grounding_is_not_delayed_by_it() -> None:
+    """gringo cannot be interrupted: a part grounds in a worker thread, and a
+    stop while it runs raises at once; the Control is then abandoned (every
+    later call raises too, and no statistics are read from it)."""
+    import threading
+
+    from clingo.symbol import Function, Number
+
+    from dmapf.grounding import Grounder, Stopped, Stopper
+    from dmapf.instance import load_text
+
+    stopper = Stopper()
+    g = Grounder(load_text("grid(2,1). makespan(1). agent(1). start(1,(0,0)). goal(1,(1,0))."), stopper)
+    threading.Timer(0.05, lambda: setattr(stopper, "flag", True)).start()
+    with pytest.raises(Stopped):  # a million atoms: over a second, far longer than the 50 ms
+        g.ground("big(X,Y) :- X = 1..1000, Y = 1..1000.", [])
+    assert g.abandoned
+    with pytest.raises(Stopped):
+        g.set(Function("fixed", [Number(0)]), True)
+    assert g.statistics() == {}
