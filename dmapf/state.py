@@ -83,10 +83,14 @@ class Bound:
         The slack grows faster: in narrow aisles an agent mostly needs time
         to wait in a side gap, which a corridor of 1-2 cells already holds
         (measured on the warehouse map: doubling both made slots 2x larger).
+        No bound comes after a slack of 128 (and a corridor of 7 from 2):
+        on a large map it is the whole map at every time (a slot of 336,000
+        positions on the 161x63 warehouse, 37 s to ground, and the next
+        agent's, linked to it, minutes), so the rungs before it are worth trying.
         """
         if self.slack is None:
             return Bound(None, None)
-        slack = self.slack * 2 if 0 < self.slack * 2 < 64 else (8 if self.slack == 0 else None)
+        slack = self.slack * 2 if 0 < self.slack * 2 <= 128 else (8 if self.slack == 0 else None)
         if slack is None:
             return Bound(None, None)
         return Bound(slack, None if self.corridor is None else self.corridor + 1)
