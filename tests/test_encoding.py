@@ -587,3 +587,26 @@ def V(x: int, y: int) -> Symbol:
 
 def cell(v: Symbol) -> Tuple[int, int]:
     return (v.arguments[0].number, v.arguments[1].number)
+
+
+def test_a_wider_slot_replaces_the_agents_earlier_one() -> None:
+    """A solve call replans an agent in one slot, and windows only grow within
+    an event: the agent's earlier slot from the same time is released (false
+    for good) and leaves the chains, so the new one does not link to it; the
+    other agents' slots stay, and link as before."""
+    text = ("grid(4,1). makespan(6). agent(1..2).\n"
+            "start(1,(0,0)). goal(1,(3,0)). start(2,(3,0)). goal(2,(0,0)).\n")
+    state, inst = state_for(text)
+    recorder = Recorder()
+    parts_of = PartsRegistry(recorder, state, vanish=False)  # type: ignore[arg-type]
+    a1, a2 = inst.agents
+    narrow = parts_of.slot(a1, 0, Bound(4, 2))
+    other = parts_of.slot(a2, 0, Bound(4, 2))
+    before = len(recorder.written)
+    wide = parts_of.slot(a1, 0, Bound(8, 3))
+    assert wide not in (narrow, other)
+    assert Function("candidate", [Number(narrow)]) not in recorder.externals  # released
+    assert Function("candidate", [Number(other)]) in recorder.externals
+    links = [line for line in recorder.written[before:] if line.startswith(("prev(", "xprev("))]
+    assert links and all(line.rstrip(").").rsplit(",", 1)[1] == str(other) for line in links), links
+    assert parts_of.slot(a1, 0, Bound(4, 2)) not in (narrow, wide)  # asked again: grounded anew
