@@ -130,11 +130,12 @@ class Parts:
     def _supersede(self, agent: Agent, t0: int) -> None:
         """Release the agent's earlier slots from ``t0``: a new one replaces them.
 
-        A solve call replans an agent in one slot at most, and its window
-        only grows within an event, so an earlier slot of the same agent and
-        time is never a candidate again.  Released, it leaves the chains, and
-        later slots do not link to it (measured on the warehouse with 100
-        agents: 72% of the chain links of slots went to such slots).
+        A solve call replans an agent in one slot at most, and within an
+        event its window only grows (a step that asks for a narrower slot
+        again, as ``settle`` does, gets it grounded anew), so the earlier
+        slot is not needed.  Released, it leaves the chains, and later slots
+        do not link to it (measured on the warehouse with 100 agents: 72% of
+        the chain links of slots went to such slots).
         """
         for p in [p for p in self._slot_cache.values()
                   if self.slots[p].agent == agent and self.slots[p].t0 == t0]:
