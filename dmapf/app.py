@@ -18,7 +18,7 @@ import clingo
 import clingo.application
 
 from . import __version__, checks, control
-from .grounding import Stopped, Stopper, left_running
+from .grounding import Stopped, Stopper, exit_if_left_running
 from .instance import EXIT_INVALID, InputError, Instance, from_symbols, load, load_text
 from .online import online_session
 from .options import CHOICES, EXIT_INTERNAL, EXIT_INTERRUPTED, EXIT_OPTIMAL, MAX_COUNT, STRATEGIES, Options
@@ -328,15 +328,6 @@ class DmapfApp(clingo.application.Application):
             write_result(opts.out, res)
         self.printer.final(res, files, method.statistics(), proven=self.code == EXIT_OPTIMAL)
         exit_if_left_running(self.code)
-
-
-def exit_if_left_running(code: int) -> None:
-    """End the process now if a stop left gringo grounding in a Control
-    (everything is printed and written): clingo_main would free it."""
-    if left_running():
-        sys.stdout.flush()
-        sys.stderr.flush()
-        os._exit(code)
 
 
 def cli(argv: Optional[Sequence[str]] = None) -> None:

@@ -12,10 +12,11 @@ from __future__ import annotations
 
 import contextlib
 import os
+import sys
 import threading
 import time
 from dataclasses import dataclass, field
-from typing import Any, Dict, Iterator, List, Optional, Sequence, Tuple
+from typing import Any, Callable, Dict, Iterator, List, Optional, Sequence, Tuple
 
 import clingo
 import clingo.ast
@@ -129,10 +130,14 @@ def load_dl_theory(ctl: clingo.Control) -> Any:
 _ABANDONED: List["Grounder"] = []
 
 
-def left_running() -> bool:
-    """Whether a stop left gringo grounding in some Control: the process must
-    then end with ``os._exit`` once its result is out, without freeing it."""
-    return any(g.abandoned for g in _ABANDONED)
+def exit_if_left_running(code: int) -> None:
+    """End the process now (its result printed and written) if a stop left
+    gringo grounding in some Control: freeing that Control, as clingo_main or
+    the interpreter's exit would, crashes the process."""
+    if any(g.abandoned for g in _ABANDONED):
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
 
 
 Leaf = Tuple[Tuple[Any, ...], str]
@@ -260,7 +265,7 @@ class Grounder:
         self.ground_ms += int((time.monotonic() - started) * 1000)
         return number
 
-    def _watched(self, call: Any) -> None:
+    def _watched(self, call: Callable[[], None]) -> None:
         """Run ``call`` in a worker thread, polling the stopper every 50 ms."""
         failed: List[BaseException] = []
 

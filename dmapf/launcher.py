@@ -10,14 +10,13 @@ repository's own venv.
 """
 from __future__ import annotations
 
-import os
 import sys
 
 import clingo
 import clingo.script
 from clingo.application import Application, clingo_main
 
-from .grounding import left_running
+from .grounding import exit_if_left_running
 
 
 class _Clingo(Application):
@@ -31,10 +30,7 @@ def main() -> None:
     """Entry point of ``dmapf-clingo`` (and of ``.venv/bin/clingo``, a link made by ``make setup``)."""
     clingo.script.enable_python()
     code = clingo_main(_Clingo(), sys.argv[1:])
-    if left_running():  # a stop left gringo grounding in the method's Control: do not free it
-        sys.stdout.flush()
-        sys.stderr.flush()
-        os._exit(code)
+    exit_if_left_running(code)  # a stop left gringo grounding in the method's Control: do not free it
     sys.exit(code)
 
 

@@ -32,6 +32,7 @@ from .state import Bound, Cells, State, Window, stays
 
 Agent = Symbol
 
+
 @dataclass
 class Slot:
     """One grounded planning part: ``agent`` replanned from ``t0``."""
@@ -137,10 +138,10 @@ class Parts:
         do not link to it (measured on the warehouse with 100 agents: 72% of
         the chain links of slots went to such slots).
         """
-        for p in [p for p in self._slot_cache.values()
-                  if self.slots[p].agent == agent and self.slots[p].t0 == t0]:
+        old = {p for p in self._slot_cache.values() if self.slots[p].agent == agent and self.slots[p].t0 == t0}
+        for p in old:
             self._release_slot(self.slots[p])
-        self._slot_cache = {k: p for k, p in self._slot_cache.items() if p not in self.slot_chains.gone}
+        self._slot_cache = {k: p for k, p in self._slot_cache.items() if p not in old}
 
     def _release_slot(self, slot: Slot) -> None:
         """Release a slot's externals (and its links to plan versions) for good."""
@@ -348,7 +349,7 @@ class Parts:
         time (the next batch of the initial team) grounds a new one.
         """
         for slot in self.slots:
-            if slot.t0 <= t:
+            if slot.t0 <= t and slot.id not in self.slot_chains.gone:  # released once, for good
                 self._release_slot(slot)
         self._slot_cache = {k: p for k, p in self._slot_cache.items() if self.slots[p].t0 > t}
         self.origin = {}
