@@ -16,6 +16,7 @@
 %   adj(U,V)           from input.lp
 % Internal:
 %   pos(P,V,T)         V is in slot P's window at time T
+%   next(P,V,T)        slot P is at a neighbour of V at T-1
 % Output:
 %   at(P,V,T)          slot P is at V at time T (a move from U to V at T is
 %                      at(P,U,T-1), at(P,V,T): no atom per edge, see below)
@@ -47,11 +48,17 @@ done(p,T)    :- slot_goal(p,G), at(p,G,T), done(p,T+1).
 done(p,T)    :- gone(p,T+1), slot(p,_,T0,TE), T0 <= T, T <= TE.
 
 % --- test -----------------------------------------------------------------
-% waiting or moving along an edge: one rule per position, the neighbours
-% as a condition.  With an atom mv(p,U,V,T) per edge and step (and
-% moved(p,V,T)) instead, the warehouse replay of 18 slots grounded 47% more
-% atoms and 43% more solver variables and took 9% longer (measured)
-:- at(p,V,T), slot(p,_,T0,_), T > T0, not at(p,V,T-1), not at(p,U,T-1) : adj(U,V).
+% waiting, or moving along an edge: next(P,V,T) says that slot P is next to
+% V at T-1 (one atom per neighbour of a position, none per edge).  Not a
+% condition "not at(p,U,T-1) : adj(U,V)" in the constraint: gringo names
+% every instance of a body condition by a symbol, and clingo keeps every
+% symbol until the process ends (potassco/clingo#203); over a stream of 200
+% arrivals those names kept 110 MB of 205 MB, and grounding took 13% longer
+% (measured).  The join goes from at/3 through adj/2: guarded by pos/3 as
+% well, gringo's join order made a slot of 122,400 positions take 54 s
+% instead of 1.1 s (measured)
+next(p,V,T+1) :- at(p,U,T), adj(U,V).
+:- at(p,V,T), slot(p,_,T0,_), T > T0, not at(p,V,T-1), not next(p,V,T).
 % an agent ends at its goal (pruning implies it, except on a kept plan
 % that does not reach the goal), or, vanishing, has reached it by TE
 :- candidate(p), slot_goal(p,G), not vanish(p), slot(p,_,_,TE), not at(p,G,TE).

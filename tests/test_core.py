@@ -145,8 +145,10 @@ def test_figure1_cli_meta_and_trace(tmp_path: Path) -> None:
     assert res.meta["option(slack)"] == "4" and res.meta["option(on_goal)"] == "stay"
     assert res.meta["clingo_version"] == clingo.__version__ and res.meta["seed"]
     assert sorted(os.listdir(tmp_path)) == ["res.lp"]
-    # the step 1 plan of agent 1 waits one more step below its goal
-    assert [str(res.plans[clingo.Number(1)][t]) for t in range(4)] == ["(2,1)", "(2,1)", "(2,1)", "(2,0)"]
+    # agent 1 reaches its goal one step later (waiting, or around: the two
+    # plans cost the same, and which one clasp finds is its own choice)
+    one = res.plans[clingo.Number(1)]
+    assert str(one[0]) == "(2,1)" and str(one[2]) != "(2,0)" and str(one[3]) == "(2,0)"
 
 
 def test_figure1_clingo_main_lp(tmp_path: Path) -> None:

@@ -65,8 +65,14 @@ def test_text_output_is_a_time_indexed_table_and_q_silences_it() -> None:
     assert len(rows) == 7
     # the entries start in one column, and a run of waits is one entry t1-t2:cell
     assert len({re.search(r"\s(\d+(-\d+)?:\()", line).start(1) for line in rows}) == 1
-    # (which waits depends on which optimum step 3c finds: core-guided it is another one)
-    assert re.search(r" \d+-\d+:\(", rows[0]) and rows[0].split("  ")[-1].startswith("0:")
+    # every row runs from t=0 without gaps, and neighbouring entries differ in
+    # their cell (which agents wait where depends on which optimum clasp finds)
+    for line in rows:
+        entries = re.findall(r"(\d+)(?:-(\d+))?:(\(\d+,\d+\))", line)
+        assert entries and entries[0][0] == "0", line
+        for (a, b, cell), (c, _d, nxt) in zip(entries, entries[1:]):
+            assert int(c) == int(b or a) + 1 and cell != nxt, line
+    assert any(re.search(r" \d+-\d+:\(", line) for line in rows)
     quiet = dmapf("-q")
     assert quiet.returncode == proc.returncode
     assert not [line for line in quiet.stdout.splitlines() if line.startswith("agent ")]
