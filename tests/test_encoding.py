@@ -17,6 +17,7 @@ import random
 from typing import Dict, List, Optional, Sequence, Set, Tuple
 
 import clingo
+import clingo.ast
 import pytest
 from clingo.symbol import Function, Number, Symbol
 from clintest.assertion import Contains, Equals, Not as NotA, SupersetOf, True_ as TrueA
@@ -610,3 +611,35 @@ def test_a_wider_slot_replaces_the_agents_earlier_one() -> None:
     links = [line for line in recorder.written[before:] if line.startswith(("prev(", "xprev("))]
     assert links and all(line.rstrip(").").rsplit(",", 1)[1] == str(other) for line in links), links
     assert parts_of.slot(a1, 0, Bound(4, 2)) not in (narrow, wide)  # asked again: grounded anew
+
+
+# -- symbols that outlive the Control ---------------------------------------------
+
+def _body_conditions(path: str) -> List[str]:
+    """The body conditions (``L : C`` in a rule body) of the parts grounded per
+    slot or plan version, as ``file:line`` texts."""
+    found: List[str] = []
+    part = ["base"]
+
+    def visit(stm: clingo.ast.AST) -> None:
+        if stm.ast_type == clingo.ast.ASTType.Program:
+            part[0] = stm.name
+        elif stm.ast_type == clingo.ast.ASTType.Rule and part[0] in ("slot", "hold", "keep"):
+            found.extend(f"{path}:{lit.location.begin.line}" for lit in stm.body
+                         if lit.ast_type == clingo.ast.ASTType.ConditionalLiteral)
+
+    clingo.ast.parse_files([path], visit)
+    return found
+
+
+def test_parts_grounded_per_agent_have_no_body_conditions() -> None:
+    # gringo names every instance of a body condition by a symbol, and clingo
+    # keeps every symbol until the process ends (potassco/clingo#203): in the
+    # move constraint, those names were half the memory a stream never got back
+    assert [where for path in ENCODINGS for where in _body_conditions(path)] == []
+
+
+def test_the_check_finds_a_body_condition(tmp_path) -> None:
+    bad = tmp_path / "bad.lp"
+    bad.write_text("#program slot(p).\n:- at(p,V,T), not at(p,U,T-1) : adj(U,V).\n")
+    assert _body_conditions(str(bad)) == [f"{bad}:2"]
