@@ -301,9 +301,9 @@ class Parts:
         plans: Dict[Agent, Cells] = {a: {} for a in slots}
         for sym in outcome.atoms:
             if sym.name == "at":
-                p = sym.arguments[0].number
-                if p in by_slot:
-                    plans[by_slot[p]][sym.arguments[2].number + self.epoch] = sym.arguments[1]
+                p, v, t = sym.arguments  # (each .arguments call builds the list anew)
+                if p.number in by_slot:
+                    plans[by_slot[p.number]][t.number + self.epoch] = v
         return plans
 
     def hits(self, outcome: Outcome, slots: Dict[Agent, int]) -> Tuple[Set[Agent], Set[Agent]]:

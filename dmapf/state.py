@@ -12,7 +12,7 @@ from __future__ import annotations
 import itertools
 from collections import OrderedDict
 from dataclasses import dataclass
-from typing import Dict, Iterable, List, Optional, Set, Tuple
+from typing import Any, Dict, Iterable, List, Optional, Set, Tuple
 
 from clingo.symbol import Symbol
 
@@ -189,7 +189,8 @@ class State:
         #: agents held where they stand by a delay: the last time of the hold
         self.held: Dict[Agent, int] = {}
         self.graph = inst.graph()
-        self._cache: "OrderedDict[Tuple[Vertex, bool, int], List[int]]" = OrderedDict()
+        #: BFS distances by (source, backward, blocked count), or by (goal, avoided cells)
+        self._cache: "OrderedDict[Any, List[int]]" = OrderedDict()
 
     def end_of(self, agent: Agent) -> int:
         """The last time step of an agent's presence, as far as it is known.
@@ -249,13 +250,15 @@ class State:
         stop = {g.index[v] for v in blocked if v in g.index}
         i = g.index[source]
         if backward and i in stop:
-            cached = [-1] * len(g.verts)
-        else:
-            cached = bfs(g.pred if backward else g.succ, i, stop - {i})
-        self._cache[key] = cached
+            return self._keep(key, [-1] * len(g.verts))
+        return self._keep(key, bfs(g.pred if backward else g.succ, i, stop - {i}))
+
+    def _keep(self, key: Any, dist: List[int]) -> List[int]:
+        """Cache ``dist`` under ``key`` (least recently used first out)."""
+        self._cache[key] = dist
         if len(self._cache) > CACHE:
             self._cache.popitem(last=False)
-        return cached
+        return dist
 
     def distance(self, u: Vertex, v: Vertex, t: int) -> Optional[int]:
         """The BFS distance from ``u`` to ``v`` avoiding the cells blocked at ``t``."""
@@ -335,7 +338,10 @@ class State:
         parked.discard(v0)
         if not parked:
             return d2, 0
-        around = bfs(g.pred, g.index[goal], parked | {g.index[v] for v in self.blocked_at(t0)})
+        avoid = frozenset(parked | {g.index[v] for v in self.blocked_at(t0)})
+        around = self._cache.get((goal, avoid))  # (the slots of one event share it)
+        if around is None:
+            around = self._keep((goal, avoid), bfs(g.pred, g.index[goal], set(avoid)))
         if around[v0] < 0:
             return d2, 0
         return around, max(0, around[v0] - d2[v0] - (bound.slack or 0))
