@@ -14,11 +14,11 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import AbstractSet, Dict, List, Optional, Set, Tuple
 
-from clingo.symbol import Symbol
-
 #: ``(lo, hi, part)``: the part may be at the vertex at times lo..hi
 Entry = Tuple[int, int, int]
-Chain = Dict[Symbol, List[Entry]]
+#: by vertex, as the text the facts print (a str hashes in Python; a clingo
+#: Symbol through a foreign call: 2.3 million of them on warehouse 100)
+Chain = Dict[str, List[Entry]]
 
 
 def cover(entries: List[Entry], lo: int, hi: int) -> List[Entry]:
@@ -52,13 +52,13 @@ def _live(entries: List[Entry], gone: AbstractSet[int], since: Optional[int] = N
     return entries
 
 
-def lookup(chain: Chain, v: Symbol, lo: int, hi: int, gone: AbstractSet[int] = frozenset()) -> List[Entry]:
+def lookup(chain: Chain, v: str, lo: int, hi: int, gone: AbstractSet[int] = frozenset()) -> List[Entry]:
     """The latest entries of ``chain`` covering ``v`` at ``lo..hi`` (none of the parts ``gone``)."""
     entries = chain.get(v)
     return cover(_live(entries, gone), lo, hi) if entries else []
 
 
-def link(chain: Chain, v: Symbol, lo: int, hi: int, part: int, since: int,
+def link(chain: Chain, v: str, lo: int, hi: int, part: int, since: int,
          gone: AbstractSet[int] = frozenset()) -> List[Entry]:
     """Append ``part`` to ``v``'s chain; return its predecessors.
 
@@ -93,23 +93,22 @@ SLOT_LINKS = ("prev", "xprev", "hprev", "hxprev")
 HOLD_LINKS = ("hold_prev", "hold_xprev", "hold_sprev", "hold_sxprev")
 
 
-def links(lines: List[str], ident: int, v: Symbol, sv: str, lo: int, hi: int, first: int, last: int,
+def links(lines: List[str], ident: int, sv: str, lo: int, hi: int, first: int, last: int,
           own: Chains, other: Chains, names: Tuple[str, str, str, str], since: int) -> None:
-    """Append the chain-link facts of part ``ident``, which may be at ``v`` at ``lo..hi``.
+    """Append the chain-link facts of part ``ident``, which may be at vertex ``sv`` at ``lo..hi``.
 
     The part joins its own chains and looks up the latest elements of the
     other kind's; a crossing of an edge {v,w} at T needs v at T-1 or T, so
-    crossings cover ``lo..hi+1`` within ``first+1..last``.  ``sv`` is
-    ``str(v)``.
+    crossings cover ``lo..hi+1`` within ``first+1..last``.
     """
     prev, xprev, oprev, oxprev = names
-    for a, b, q in link(own.vertex, v, lo, hi, ident, since, own.gone):
+    for a, b, q in link(own.vertex, sv, lo, hi, ident, since, own.gone):
         lines.append(f"{prev}({ident},{sv},{a},{b},{q}).")
-    for a, b, q in lookup(other.vertex, v, lo, hi, other.gone):
+    for a, b, q in lookup(other.vertex, sv, lo, hi, other.gone):
         lines.append(f"{oprev}({ident},{sv},{a},{b},{q}).")
     xlo, xhi = max(lo, first + 1), min(hi + 1, last)
     if xlo <= xhi:
-        for a, b, q in link(own.cross, v, xlo, xhi, ident, since, own.gone):
+        for a, b, q in link(own.cross, sv, xlo, xhi, ident, since, own.gone):
             lines.append(f"{xprev}({ident},{sv},{a},{b},{q}).")
-        for a, b, q in lookup(other.cross, v, xlo, xhi, other.gone):
+        for a, b, q in lookup(other.cross, sv, xlo, xhi, other.gone):
             lines.append(f"{oxprev}({ident},{sv},{a},{b},{q}).")

@@ -177,7 +177,7 @@ class Parts:
             lines.append(f"reach({p},{sv},{lo - e},{hi - e}).")
             # a slot may start after the event time (a joiner waiting to enter):
             # the chains keep what earlier slots of this event may still join
-            chains.links(lines, p, v, sv, lo - e, hi - e, t0, te, self.slot_chains, self.hold_chains,
+            chains.links(lines, p, sv, lo - e, hi - e, t0, te, self.slot_chains, self.hold_chains,
                          chains.SLOT_LINKS, min(t0, self.now - e))
         return "\n".join(lines)
 
@@ -191,7 +191,7 @@ class Parts:
         if cells:
             first, last = min(cells) - e, max(cells) - e
             for v, lo, hi in stays(cells):
-                chains.links(lines, j, v, s(v), lo - e, hi - e, first, last, self.hold_chains, self.slot_chains,
+                chains.links(lines, j, s(v), lo - e, hi - e, first, last, self.hold_chains, self.slot_chains,
                              chains.HOLD_LINKS, min(first, self.now - e))
         self.g.ground("\n".join(lines), [("hold", [Number(j)])])
         self.g.declare(ext("fixed", j))
