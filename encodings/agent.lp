@@ -15,6 +15,7 @@
 %   vanish(P)          the agent leaves the map when it reaches its goal
 %   adj(U,V)           from input.lp
 % Internal:
+%   pos(P,V,T)         V is in slot P's window at time T
 %   next(P,V,T)        slot P is at a neighbour of V at T-1
 % Output:
 %   at(P,V,T)          slot P is at V at time T (a move from U to V at T is
@@ -33,10 +34,10 @@
 #external candidate(p).
 
 % --- generate -------------------------------------------------------------
-% one vertex of the window at each time (the window's intervals read
-% directly: an atom pos(P,V,T) per position cost a symbol each, see below)
-{ at(p,V,T) : reach(p,V,Lo,Hi), Lo <= T, T <= Hi } = 1 :-
-    candidate(p), slot(p,_,T0,TE), T = T0..TE, not gone(p,T).
+pos(p,V,T) :- reach(p,V,Lo,Hi), T = Lo..Hi.
+
+{ at(p,V,T) : pos(p,V,T) } = 1 :- candidate(p), slot(p,_,T0,TE),
+                                  T = T0..TE, not gone(p,T).
 
 % --- define ---------------------------------------------------------------
 gone(p,T+1)  :- vanish(p), slot_goal(p,G), at(p,G,T).
@@ -53,9 +54,8 @@ done(p,T)    :- gone(p,T+1), slot(p,_,T0,TE), T0 <= T, T <= TE.
 % every instance of a body condition by a symbol, and clingo keeps every
 % symbol until the process ends (potassco/clingo#203); over a stream of 200
 % arrivals those names kept 110 MB of 205 MB, and grounding took 13% longer
-% (measured); every symbol costs about 80 bytes.  The join goes from at/3
-% through adj/2: guarded by the window as well (an atom pos(P,V,T) per
-% position), gringo's join order made a slot of 122,400 positions take 54 s
+% (measured).  The join goes from at/3 through adj/2: guarded by pos/3 as
+% well, gringo's join order made a slot of 122,400 positions take 54 s
 % instead of 1.1 s (measured)
 next(p,V,T+1) :- at(p,U,T), adj(U,V).
 :- at(p,V,T), slot(p,_,T0,_), T > T0, not at(p,V,T-1), not next(p,V,T).
