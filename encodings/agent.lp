@@ -34,6 +34,9 @@
 #external candidate(p).
 
 % --- generate -------------------------------------------------------------
+% (pos/3 costs a symbol per position; reading the intervals in the choice's
+% condition instead saved it, but KRR-SU's crowded 20x20_v4 Instance 4 then
+% stopped at 120 s under three seeds, against 57 s with pos/3: measured)
 pos(p,V,T) :- reach(p,V,Lo,Hi), T = Lo..Hi.
 
 { at(p,V,T) : pos(p,V,T) } = 1 :- candidate(p), slot(p,_,T0,TE),
