@@ -139,18 +139,19 @@ class Parts:
         the chain links of slots went to such slots).
         """
         old = {p for p in self._slot_cache.values() if self.slots[p].agent == agent and self.slots[p].t0 == t0}
-        for p in old:
-            self._release_slot(self.slots[p])
+        self._release_slots([self.slots[p] for p in old])
         self._slot_cache = {k: p for k, p in self._slot_cache.items() if p not in old}
 
-    def _release_slot(self, slot: Slot) -> None:
-        """Release a slot's externals (and its links to plan versions) for good."""
-        if ext("candidate", slot.id) in self.g.externals:
-            self.dead += slot.positions
-        self.g.release(ext("candidate", slot.id))
-        self.slot_chains.gone.add(slot.id)
-        self.g.release(ext("penalize", slot.id))
-        for p, j in [k for k in self.keeps if k[0] == slot.id]:
+    def _release_slots(self, slots: List[Slot]) -> None:
+        """Release the slots' externals (and their links to plan versions) for good."""
+        ids = {slot.id for slot in slots}
+        for slot in slots:
+            if ext("candidate", slot.id) in self.g.externals:
+                self.dead += slot.positions
+            self.g.release(ext("candidate", slot.id))
+            self.slot_chains.gone.add(slot.id)
+            self.g.release(ext("penalize", slot.id))
+        for p, j in [k for k in self.keeps if k[0] in ids]:  # one pass over the links
             self.g.release(ext("current", p, j))
             self.keeps.discard((p, j))
             self._released_keeps.add((p, j))
@@ -348,9 +349,8 @@ class Parts:
         from ``t`` is not reused afterwards: a later replan from the same
         time (the next batch of the initial team) grounds a new one.
         """
-        for slot in self.slots:
-            if slot.t0 <= t and slot.id not in self.slot_chains.gone:  # released once, for good
-                self._release_slot(slot)
+        # (released once, for good)
+        self._release_slots([slot for slot in self.slots if slot.t0 <= t and slot.id not in self.slot_chains.gone])
         self._slot_cache = {k: p for k, p in self._slot_cache.items() if self.slots[p].t0 > t}
         self.origin = {}
 

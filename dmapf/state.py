@@ -242,9 +242,8 @@ class State:
         to) ``source``, avoiding the cells blocked at ``t`` (LRU-cached)."""
         blocked = self.blocked_at(t)
         key = (source, backward, len(blocked))
-        cached = self._cache.get(key)
+        cached = self._cached(key)
         if cached is not None:
-            self._cache.move_to_end(key)
             return cached
         g = self.graph
         stop = {g.index[v] for v in blocked if v in g.index}
@@ -252,6 +251,13 @@ class State:
         if backward and i in stop:
             return self._keep(key, [-1] * len(g.verts))
         return self._keep(key, bfs(g.pred if backward else g.succ, i, stop - {i}))
+
+    def _cached(self, key: Any) -> Optional[List[int]]:
+        """The distances cached under ``key`` (now the most recently used), or ``None``."""
+        dist = self._cache.get(key)
+        if dist is not None:
+            self._cache.move_to_end(key)
+        return dist
 
     def _keep(self, key: Any, dist: List[int]) -> List[int]:
         """Cache ``dist`` under ``key`` (least recently used first out)."""
@@ -339,7 +345,7 @@ class State:
         if not parked:
             return d2, 0
         avoid = frozenset(parked | {g.index[v] for v in self.blocked_at(t0)})
-        around = self._cache.get((goal, avoid))  # (the slots of one event share it)
+        around = self._cached((goal, avoid))  # (the slots of one event share it)
         if around is None:
             around = self._keep((goal, avoid), bfs(g.pred, g.index[goal], set(avoid)))
         if around[v0] < 0:
