@@ -57,8 +57,11 @@ def test_clingo_main_lp_json_is_valid() -> None:
     valid_witness(doc["Call"][-1]["Witnesses"][-1]["Value"])
 
 
-def test_text_output_is_a_time_indexed_table_and_q_silences_it() -> None:
-    proc = dmapf()
+def test_text_output_is_a_time_indexed_table_and_q_silences_it(tmp_path: Path) -> None:
+    out = tmp_path / "r.lp"
+    proc = dmapf("--out", str(out))
+    res = read(str(out))
+    assert res.status == "solved" and validate(load([str(FIGURE2)]), res) == []
     lines = proc.stdout.splitlines()
     assert lines[0].startswith("dmapf version") and "Answer: 1" in lines
     rows = [line for line in lines if line.startswith("agent ")]
@@ -66,12 +69,16 @@ def test_text_output_is_a_time_indexed_table_and_q_silences_it() -> None:
     # the entries start in one column, and a run of waits is one entry t1-t2:cell
     assert len({re.search(r"\s(\d+(-\d+)?:\()", line).start(1) for line in rows}) == 1
     # every row runs from t=0 without gaps, and neighbouring entries differ in
-    # their cell (which agents wait where depends on which optimum clasp finds)
+    # their cell (which agents wait where depends on which optimum clasp finds),
+    # and the table is the plan written to --out
     for line in rows:
         entries = re.findall(r"(\d+)(?:-(\d+))?:(\(\d+,\d+\))", line)
         assert entries and entries[0][0] == "0", line
         for (a, b, cell), (c, _d, nxt) in zip(entries, entries[1:]):
             assert int(c) == int(b or a) + 1 and cell != nxt, line
+        table = {t: cell for a, b, cell in entries for t in range(int(a), int(b or a) + 1)}
+        agent = clingo.Number(int(line.split()[1]))
+        assert table == {t: str(v) for t, v in res.plans[agent].items()}, line
     assert any(re.search(r" \d+-\d+:\(", line) for line in rows)
     quiet = dmapf("-q")
     assert quiet.returncode == proc.returncode
