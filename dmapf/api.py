@@ -33,7 +33,8 @@ from typing import Dict, List, Mapping, Sequence, Tuple, Union
 import clingo
 from clingo.symbol import Symbol, SymbolType
 
-from dmapf import app, control, report
+from dmapf import app, report
+from dmapf.method import solve as run_method
 from dmapf.events import of_batch
 from dmapf.grounding import Stopper
 from dmapf.instance import InputError, Instance, load_text, read_texts
@@ -280,7 +281,7 @@ class Stream:
         self.inst = read_instance(instance, self.opts)
         self.stopper = Stopper(self.opts.time_limit)
         log = EventLog(report.stderr if self.opts.trace else None)
-        res, code, self.method = control.solve(self.inst, self.opts, self.stopper, log, clingo_args)
+        res, code, self.method = run_method(self.inst, self.opts, self.stopper, log, clingo_args)
         report.add_meta(res, self.inst, self.opts)
         #: the result of the first plan
         self.initial = Result.of(res, code)

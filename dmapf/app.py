@@ -1,7 +1,7 @@
 """The application: the ``dmapf`` command, ``clingo main.lp``, online mode, the library entry.
 
 All three front ends read and check the instance once (:func:`load_checked`
-or :func:`dmapf.instance.load_text`), run :func:`control.solve`, and attach
+or :func:`dmapf.instance.load_text`), run :func:`dmapf.method.solve`, and attach
 the provenance (``meta/2``).  A :class:`~dmapf.grounding.Stopper` carries
 the time limit and the signals into every solve call.
 """
@@ -17,9 +17,10 @@ from typing import Callable, Dict, List, Optional, Sequence, Tuple
 import clingo
 import clingo.application
 
-from . import __version__, checks, control
+from . import __version__, checks
 from .grounding import Stopped, Stopper, exit_if_left_running
 from .instance import EXIT_INVALID, InputError, Instance, from_symbols, load, load_text
+from .method import Method, solve
 from .online import online_session
 from .options import CHOICES, EXIT_INTERNAL, EXIT_INTERRUPTED, EXIT_OPTIMAL, MAX_COUNT, STRATEGIES, Options
 from .printer import Printer
@@ -63,11 +64,11 @@ def run(inst: Instance, opts: Options, stopper: Optional[Stopper] = None, log: O
 
 def execute(inst: Instance, opts: Options, stopper: Optional[Stopper] = None, log: Optional[EventLog] = None,
             args: Sequence[str] = (), ctl: Optional[clingo.Control] = None
-            ) -> Tuple[Result, int, "control.Method"]:
+            ) -> Tuple[Result, int, "Method"]:
     """:func:`run`, also returning the run itself (its statistics, its state)."""
     stopper = stopper or Stopper(opts.time_limit)
     log = log if log is not None else EventLog(stderr if opts.trace else None)
-    res, code, method = control.solve(inst, opts, stopper, log, args, ctl)
+    res, code, method = solve(inst, opts, stopper, log, args, ctl)
     add_meta(res, inst, opts, method.parts.g.ctl)
     return res, code, method
 

@@ -298,7 +298,7 @@ def _deviation_problems(inst: Instance, horizon: str) -> List[str]:
     must lie within its presence; a position at T needs the step T-1 >= join
     it deviates from, and a vertex.  Whether the agent is on the map then
     (it may wait at the entrance, or have vanished) is known only when the
-    event happens (:meth:`control.Method.deviations`).
+    event happens (:meth:`dmapf.fleet.Deviations.deviations`).
     """
     problems, seen = [], set()
     known = set(inst.agents)

@@ -121,7 +121,7 @@ def of_batch(symbols: Sequence[Symbol], inst: Instance, last: int,
     hold ``leave/2``, ``block/2``, ``retarget/3``, ``delay/3``,
     ``position/3`` facts, all at times no earlier than ``last``, the last
     event processed.  (Whether a delay or position can happen is checked
-    when the event is applied: :meth:`control.Method.deviations`.)
+    when the event is applied: :meth:`dmapf.fleet.Deviations.deviations`.)
     """
     fresh = from_symbols([s for s in symbols if s.name in AGENT_SIGNATURES])
     for a in fresh.agents:

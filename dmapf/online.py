@@ -16,11 +16,11 @@ from typing import Dict, Iterable, Iterator, List, Optional, Tuple
 import clingo
 from clingo.symbol import String, Symbol
 
-from . import control
 from .events import Event, of_batch
 from .grounding import Stopped, Stopper
 from .instance import InputError, Instance, read_texts
 from .instance import EXIT_INVALID
+from .method import Method
 from .options import EXIT_INTERRUPTED, EXIT_SOLVED, EXIT_UNSAT, Options
 from .report import EventLog, add_meta, stderr
 from .state import Cells
@@ -33,7 +33,7 @@ def online_session(inst: Instance, opts: Options, stopper: Stopper, ctl: Optiona
                    stdin: Iterable[str], stdout: object) -> int:
     """``--online``: plan the instance, print its plans, then answer batches; the exit code."""
     log = EventLog(stderr if opts.trace else None)
-    method = control.Method(inst, opts, stopper, log, ctl=ctl)
+    method = Method(inst, opts, stopper, log, ctl=ctl)
     try:
         method.run()
     except InputError as err:  # a delay or position of the instance that cannot happen
@@ -69,7 +69,7 @@ def first_totals() -> Dict[str, int]:
     return {"solve_calls": 0, "ground_ms": 0, "solve_ms": 0, "unplaced": 0, "unreachable": 0}
 
 
-def totals(method: "control.Method") -> Dict[str, int]:
+def totals(method: "Method") -> Dict[str, int]:
     """The counters an answer reports the growth of."""
     timing = method.timing()
     rec = method.record
@@ -77,7 +77,7 @@ def totals(method: "control.Method") -> Dict[str, int]:
             "solve_ms": timing["solve_ms"], "unplaced": len(rec.unplaced), "unreachable": len(rec.unreachable)}
 
 
-def process_batch(method: "control.Method", text: str, at: Optional[int] = None) -> List[int]:
+def process_batch(method: "Method", text: str, at: Optional[int] = None) -> List[int]:
     """Parse, check and process one batch; its event times.
 
     Raises :class:`InputError` with nothing changed: the facts, the batch's
@@ -130,7 +130,7 @@ def waiting(stdin: Iterable[str], stopper: Stopper) -> Iterator[str]:
         yield line
 
 
-def online(method: "control.Method", stdin: Iterable[str], stdout: object) -> None:
+def online(method: "Method", stdin: Iterable[str], stdout: object) -> None:
     """The facts protocol: fact batches on stdin, answers on stdout.
 
     Each batch is event facts ended by a line ``---``; the answer is the
@@ -177,7 +177,7 @@ def online(method: "control.Method", stdin: Iterable[str], stdout: object) -> No
                           "state(unchanged).", ONLINE_MARKER]), file=stdout, flush=True)
 
 
-def online_json(method: "control.Method", stdin: Iterable[str], stdout: object) -> None:
+def online_json(method: "Method", stdin: Iterable[str], stdout: object) -> None:
     """The JSON protocol: one object per line in, one per line out (README "Online mode")."""
     for number, line in enumerate(waiting(stdin, method.stopper), 1):
         if not line.strip():
@@ -205,7 +205,7 @@ def online_json(method: "control.Method", stdin: Iterable[str], stdout: object) 
             return
 
 
-def answer(method: "control.Method", t: int, before: Dict[Symbol, Cells], counters: Dict[str, int],
+def answer(method: "Method", t: int, before: Dict[Symbol, Cells], counters: Dict[str, int],
            times: List[int]) -> Dict[str, object]:
     """A JSON answer: status, changed and new agents, the plan deltas from ``t`` on, metrics."""
     state, rec, inst = method.state, method.record, method.inst

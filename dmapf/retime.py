@@ -6,7 +6,7 @@ existing agents along their own routes (``encodings/retime.lp``, solved
 with clingo-dl); only if that fails does the conflict resolution of
 ``control.py`` reroute agents.
 
-1. Step 1 as in :meth:`control.Method.step1`; if it succeeds, done.
+1. Step 1 as in :meth:`dmapf.control.Steps.step1`; if it succeeds, done.
 2. Tentative plans: the new agents replanned with collisions against all
    fixed plans as weak constraints (as in step 3c, without committing);
    the existing agents they hit are the agents to retime, R.
@@ -18,7 +18,7 @@ with clingo-dl); only if that fails does the conflict resolution of
    assignment and committed with the new agents' plans; otherwise the
    tier returns ``False`` with every plan unchanged.
 
-The flow is :meth:`control.Method.retime`; this module holds its clingo-dl
+The flow is :meth:`dmapf.strategies.Strategies.retime`; this module holds its clingo-dl
 pieces: the route timings, the facts of ``retime(e)``, reading the
 assignment, and a guard that the retimed plans collide with nothing.
 """

@@ -25,7 +25,7 @@ if str(ROOT) not in sys.path:  # the checkout's dmapf, also without an install
     sys.path.insert(0, str(ROOT))
 
 from dmapf import app, control  # noqa: E402  (control.py as dmapf.control: one module copy)
-from dmapf.options import Options  # noqa: E402
+from dmapf.options import STRATEGIES, Options  # noqa: E402
 from dmapf.instance import InputError, Instance, load  # noqa: E402
 from dmapf.result import Result  # noqa: E402
 from dmapf.validate import validate  # noqa: E402

@@ -24,7 +24,7 @@ from typing import Dict, List, Optional, Sequence, Tuple
 import pytest
 from clingo.symbol import Number
 
-from conftest import (BIN, ROOT, OPTIMAL, SOLVED, UNSAT, Cell, Plan, control, extend, grid_text, load_text,
+from conftest import (BIN, ROOT, OPTIMAL, SOLVED, UNSAT, Cell, Plan, STRATEGIES, extend, grid_text, load_text,
                       solve_and_validate, step1_feasible, subsets)
 from dmapf.checks import conflicts
 from dmapf.report import EventLog
@@ -259,7 +259,7 @@ def test_min_change_is_minimal(seed: int, specs) -> None:
 def test_strategies_agree(seed: int, slack, specs) -> None:
     spec = specs[seed]
     results = {}
-    for strategy in control.STRATEGIES:
+    for strategy in STRATEGIES:
         results[strategy], _code = solve_and_validate(spec.text(), strategy=strategy, slack=slack)
     statuses = {s: r.status for s, r in results.items()}
     if results["replan-all"].status == "solved":
@@ -293,7 +293,7 @@ path(4,0,(3,3)). path(4,1,(4,3)). path(4,2,(4,2)). path(4,3,(4,1)). path(4,4,(5,
 """
 
 
-@pytest.mark.parametrize("strategy", control.STRATEGIES)
+@pytest.mark.parametrize("strategy", STRATEGIES)
 def test_every_strategy_widens_the_detour_bound(strategy: str) -> None:
     """A solvable event must not be reported unsolved because of the default slack."""
     full, _ = solve_and_validate(WIDEN, strategy="replan-all", slack=None)
@@ -309,7 +309,7 @@ def plan_lines(res, agents: Sequence[int]) -> List[str]:
             if line.startswith("plan(") and int(line[5:].split(",")[0]) in agents]
 
 
-@pytest.mark.parametrize("strategy", control.STRATEGIES)
+@pytest.mark.parametrize("strategy", STRATEGIES)
 def test_step1_success_keeps_existing_plans_byte_identical(strategy: str) -> None:
     # agent 3 joins far from the plans of 1 and 2
     text = grid_text(5, 5, {1: ((0, 0), (4, 0)), 2: ((0, 1), (0, 4)), 3: ((4, 4), (2, 2))}, 6, paths={
@@ -341,7 +341,7 @@ def test_step1_success_on_random_seeds(seed: int, specs) -> None:
 CORRIDOR = grid_text(5, 1, {1: ((2, 0), (2, 0)), 2: ((0, 0), (4, 0))}, 8, paths={1: {0: "(2,0)"}})
 
 
-@pytest.mark.parametrize("strategy", control.STRATEGIES)
+@pytest.mark.parametrize("strategy", STRATEGIES)
 def test_infeasible_new_agent_is_unplaced(strategy: str) -> None:
     res, code = solve_and_validate(CORRIDOR, strategy=strategy, expect="unsolved")
     assert code == UNSAT

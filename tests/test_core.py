@@ -14,7 +14,7 @@ from typing import Dict, List, Tuple
 import clingo
 import pytest
 
-from conftest import BIN, ROOT, OPTIMAL, SOLVED, control, shortest, solve_and_validate
+from conftest import BIN, ROOT, OPTIMAL, SOLVED, STRATEGIES, shortest, solve_and_validate
 from dmapf.instance import load
 from dmapf.result import Result, from_symbols, read
 from dmapf.validate import validate
@@ -122,7 +122,7 @@ def test_figure1_library() -> None:
     assert res.plans[clingo.Number(3)][3] == clingo.parse_term("(3,0)")
 
 
-@pytest.mark.parametrize("strategy", control.STRATEGIES)
+@pytest.mark.parametrize("strategy", STRATEGIES)
 def test_figure1_every_strategy(strategy: str) -> None:
     res, _code = solve_and_validate(FIGURE1.read_text(), strategy=strategy, expect="solved")
     assert res.metrics["changed"] == 1

@@ -16,7 +16,7 @@ from typing import Dict, List, Tuple
 import pytest
 from clingo.symbol import Number, Symbol
 
-from conftest import BIN, INVALID, control, grid_text, solve_and_validate
+from conftest import BIN, INVALID, STRATEGIES, grid_text, solve_and_validate
 from dmapf.instance import InputError, load, xy
 from dmapf.report import EventLog
 from dmapf.result import Result
@@ -37,14 +37,14 @@ def row(*xs: int, y: int = 0) -> List[Symbol]:
     return [xy(x, y) for x in xs]
 
 
-@pytest.mark.parametrize("strategy", control.STRATEGIES)
+@pytest.mark.parametrize("strategy", STRATEGIES)
 def test_a_delay_that_hits_nobody_keeps_the_shifted_plan(strategy: str) -> None:
     res, _code = solve_and_validate(ROWS + "delay(1,1,2).\n", strategy=strategy, expect="solved")
     assert cells(res, 1) == row(0, 1, 1, 1, 2, 3, 4, 4, 4, 4, 4)
     assert res.changed == {Number(1)} and res.metrics["delayed"] == 1 and res.metrics["delay_total"] == 2
 
 
-@pytest.mark.parametrize("strategy", control.STRATEGIES)
+@pytest.mark.parametrize("strategy", STRATEGIES)
 def test_a_delay_that_blocks_the_follower_resolves_the_collision(strategy: str) -> None:
     log = EventLog()
     res, _code = solve_and_validate(FOLLOW + "delay(1,1,2).\n", strategy=strategy, expect="solved", log=log)

@@ -13,9 +13,9 @@ from typing import List, Tuple
 import pytest
 from clingo.symbol import Number, Symbol
 
-from conftest import (BIN, ROOT, OPTIMAL, SOLVED, UNSAT, control, grid_text, load_text, path_facts,
+from conftest import (BIN, ROOT, OPTIMAL, SOLVED, UNSAT, STRATEGIES, grid_text, load_text, path_facts,
                       solve_and_validate)
-from dmapf import app
+from dmapf import app, session
 from dmapf.instance import InputError
 from dmapf.result import read
 from dmapf.validate import validate
@@ -122,7 +122,7 @@ def test_corridor_without_leave_leaves_the_joiner_unplaced() -> None:
     assert res.plans[Number(1)] == {t: V(2, 0) for t in range(10)}
 
 
-@pytest.mark.parametrize("strategy", control.STRATEGIES)
+@pytest.mark.parametrize("strategy", STRATEGIES)
 def test_leave_frees_the_corridor(strategy: str) -> None:
     text = CORRIDOR + "leave(1,3).\n"
     res, _code = solve_and_validate(text, strategy=strategy, expect="solved")
@@ -353,8 +353,8 @@ def test_rebuilding_before_every_batch_and_event_changes_no_plan(seed: int, monk
         plain, _ = solve_and_validate(text, on_goal=on_goal, batch=1)
     except InputError:
         return
-    monkeypatch.setattr(control, "REBUILD_DEAD_WEIGHT", -1)
-    monkeypatch.setattr(control, "REBUILD_DEAD", -10 ** 6)
+    monkeypatch.setattr(session, "REBUILD_DEAD_WEIGHT", -1)
+    monkeypatch.setattr(session, "REBUILD_DEAD", -10 ** 6)
     rebuilt, _ = solve_and_validate(text, on_goal=on_goal, batch=1)
     assert rebuilt.metrics["rebuilds"] >= len(rebuilt.events) - 1 + (len(load_text(text).agents) > 1)
     assert rebuilt.status == plain.status

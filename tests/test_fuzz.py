@@ -23,7 +23,7 @@ import pytest
 from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
-from conftest import OPTIMAL, SOLVED, UNSAT, app, check_code, control, load_text, solve_and_validate, validate
+from conftest import OPTIMAL, SOLVED, UNSAT, app, check_code, STRATEGIES, load_text, solve_and_validate, validate
 from dmapf.grounding import Stopper
 from dmapf.instance import InputError
 from dmapf.options import Options
@@ -131,7 +131,7 @@ def instances(draw, events: bool = True, paths: bool = True) -> str:
 
 
 options = st.fixed_dictionaries({
-    "strategy": st.sampled_from(control.STRATEGIES),
+    "strategy": st.sampled_from(STRATEGIES),
     "on_goal": st.sampled_from(["stay", "vanish"]),
     "horizon": st.sampled_from(["absolute", "relative"]),
     "quality": st.sampled_from(["soc", "any"]),
@@ -168,7 +168,7 @@ def test_instances_with_paths_and_events(text: str, opts: Dict) -> None:
 
 
 @SETTINGS
-@given(text=instances(), strategy=st.sampled_from(control.STRATEGIES))
+@given(text=instances(), strategy=st.sampled_from(STRATEGIES))
 def test_repair_accepts_conflicting_paths(text: str, strategy: str) -> None:
     """With ``repair``, conflicting existing paths are resolved, never a crash."""
     check_outcome(text, {"strategy": strategy, "repair": True})

@@ -129,9 +129,9 @@ def test_same_input_same_plans(tmp_path: Path) -> None:
 def test_an_internal_error_exits_70_not_65(tmp_path: Path) -> None:
     """A bug is not invalid input: exit 70 (EX_SOFTWARE) with the traceback, and no result file."""
     out = tmp_path / "r.lp"
-    code = ("from dmapf import app, control\n"
+    code = ("from dmapf import app, method\n"
             "def boom(self):\n    raise KeyError('simulated bug')\n"
-            "control.Method.run = boom\n"
+            "method.Method.run = boom\n"
             f"app.cli([{str(ROOT / 'instances' / 'figure1.lp')!r}, '--out', {str(out)!r}])\n")
     proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert proc.returncode == 70, (proc.returncode, proc.stderr)
