@@ -242,14 +242,6 @@ class Steps(Session):
 
         ``kept``: delayed or displaced agents; their forced plans are tentative
         (kept in step 1 and in the first expansion), and they are in C.
-
-        While the initial team is built (``building``), step 3a is skipped:
-        nothing has executed yet, so which agents of C change does not
-        matter, and the next step 3c answers 3a's first question itself (its
-        optimum has no collision left exactly when replanning all of C
-        suffices, and then its plans end the batch).  Measured on five plain
-        rows side by side: 6% less time, half the solve calls, the same or a
-        lower sum of costs.
         """
         everyone = [a for a in self.state.present(t) if a not in initial] + initial
         if self.step1(t, initial, [a for a in everyone if a not in initial and a not in kept], kept):
@@ -259,7 +251,7 @@ class Steps(Session):
         while True:
             conflict, done = self.expand(t, conflict, [a for a in everyone if a not in conflict], kept)
             kept = ()
-            if done or (not self.building and self.subset(t, conflict, [a for a in everyone if a not in conflict])):
+            if done or self.subset(t, conflict, [a for a in everyone if a not in conflict]):
                 self.settle(t, initial)
                 return
             state = frozenset((a, self.bound_of(a)) for a in conflict)
