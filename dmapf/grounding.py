@@ -227,12 +227,6 @@ class Grounder:
         self.ctl = ctl if ctl is not None else clingo.Control(["--warn=none", *args])
         if like:
             apply_settings(self.ctl, like)
-        # gringo's cleanup after every solve call walks every atom of every
-        # domain (potassco/clingo: Control.enable_cleanup); the slots' atoms
-        # that it would find false are released parts', which no later part
-        # links to (dmapf.chains drops them).  Off: a replay of warehouse
-        # 100's recorded calls took 23.8 s instead of 26.2 s (measured)
-        self.ctl.enable_cleanup = False
         for path in ENCODINGS:
             self.ctl.load(path)
         self.theory = load_dl_theory(self.ctl) if retime else None
