@@ -19,7 +19,7 @@ from typing import Callable, Dict, Iterable, List, Optional, Sequence, Tuple
 from clingo.symbol import Function, Number, Symbol
 
 from .conflicts import Conflict, conflicts
-from .instance import Agent, InputError, Instance, Vertex
+from .instance import Agent, InputError, Instance, Vertex, bfs
 
 #: values of the ``on_goal`` option
 ON_GOAL = ("stay", "vanish")
@@ -428,15 +428,33 @@ def _reach_problem(inst: Instance, agent: Agent, on_goal: str, horizon: str) -> 
     windows = _goal_windows(inst, agent, end)
     if on_goal == "stay":
         windows = windows[-1:]
-    dist = inst.distances(inst.start[agent])
-    if any(fact.arguments[1] in dist and join + dist[fact.arguments[1]] <= until for fact, until in windows):
+    steps = _steps_from(inst, inst.start[agent])
+    if any(steps(fact.arguments[1]) is not None and join + steps(fact.arguments[1]) <= until
+           for fact, until in windows):
         return None
     fact, _until = windows[-1]
     goal = fact.arguments[1]
-    if goal not in dist:
+    if steps(goal) is None:
         return _problem(inst, fact, f"agent {agent} cannot reach {goal} from its start {inst.start[agent]}")
     joined = f" from its join at t={join}" if join and horizon == "absolute" else ""
-    return _problem(inst, fact, f"agent {agent} needs {dist[goal]} steps{joined}, makespan is {inst.makespan}")
+    return _problem(inst, fact, f"agent {agent} needs {steps(goal)} steps{joined}, makespan is {inst.makespan}")
+
+
+def _steps_from(inst: Instance, source: Vertex) -> Callable[[Vertex], Optional[int]]:
+    """The BFS distance from ``source`` to a vertex (``None``: unreachable).
+
+    By vertex index: a distance per vertex by name hashes every vertex
+    Symbol through a foreign call (0.34 s of the 0.8 s this check took on
+    warehouse 100, measured)."""
+    g = inst.graph()
+    if source not in g.index:
+        return lambda _v: None
+    dist = bfs(g.succ, g.index[source])
+
+    def steps(v: Vertex) -> Optional[int]:
+        i = g.index.get(v)
+        return dist[i] if i is not None and dist[i] >= 0 else None
+    return steps
 
 
 # -- stage 4: existing paths on their own -------------------------------------
