@@ -99,7 +99,7 @@ class Steps(Session):
         self.record.all_proven = self.record.all_proven and best.proven
         self.record.metrics["expansions"] += 1
         plans = self.parts.extract(best, slots)
-        replanned = {sym.arguments[0].number for sym in best.atoms if sym.name == "replan"}
+        replanned = best.replanned()
         collided, hit = self.parts.hits(best, slots)
         free = [a for a in conflict if a not in collided]
         self.log.add("expand", t, f"step 3c: replan C={names(conflict)} against NC: "
@@ -165,7 +165,7 @@ class Steps(Session):
             for sym in switches:
                 self.parts.g.set(sym, False)
         self.record.all_proven = self.record.all_proven and best.proven
-        replanned = {sym.arguments[0].number for sym in best.atoms if sym.name == "replan"}
+        replanned = best.replanned()
         back = [a for a in moved if slots[a] not in replanned] if best.sat else []
         self.log.add("settle", t, f"  settle: of the changed {names(moved)}, {names(back)} get back their plans "
                                   f"before the event{'' if best.sat else ' (no answer within the budget)'}",
@@ -220,7 +220,7 @@ class Steps(Session):
             self.log.add("size", t, f"  k={k}: {'SAT' if out.sat else 'UNSAT'}", k=k, sat=out.sat)
             if out.sat is None:
                 raise Stopped()
-            replanned = {sym.arguments[0].number for sym in out.atoms if sym.name == "replan"}
+            replanned = out.replanned()
             return [a for a in conflict if slots[a] in replanned] if out.sat else None
         for chosen in itertools.combinations(conflict, k):
             self.record.metrics["subsets_tried"] += 1

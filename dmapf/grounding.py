@@ -16,7 +16,7 @@ import sys
 import threading
 import time
 from dataclasses import dataclass, field
-from typing import Any, Callable, Dict, Iterator, List, Optional, Sequence, Tuple
+from typing import Any, Callable, Dict, Iterator, List, Optional, Sequence, Set, Tuple
 
 import clingo
 import clingo.ast
@@ -101,6 +101,23 @@ class Outcome:
     stopped: bool = False
     #: an unsatisfiable :meth:`Grounder.core` call: the assumed atoms that together have no model
     core: List[Symbol] = field(default_factory=list)
+    _texts: Tuple[Optional[List[Symbol]], List[str]] = field(default=(None, []), repr=False, compare=False)
+
+    @property
+    def texts(self) -> List[str]:
+        """``str`` of each of ``atoms`` (computed once per model).
+
+        A Symbol's name, arguments and numbers cost a foreign call each; one
+        call for its text, read in Python, is cheaper (measured on warehouse
+        100: 285,000 name and 135,000 argument calls, 1.6 s, reading models).
+        """
+        if self._texts[0] is not self.atoms:
+            self._texts = (self.atoms, [str(sym) for sym in self.atoms])
+        return self._texts[1]
+
+    def replanned(self) -> Set[int]:
+        """The slots replanned in the model (``replan/1``)."""
+        return {int(text[7:-1]) for text in self.texts if text.startswith("replan(")}
 
 
 def graph_facts(inst: Instance) -> str:

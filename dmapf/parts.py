@@ -24,7 +24,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Dict, Iterable, List, Optional, Set, Tuple
 
-from clingo.symbol import Function, Number, Symbol, SymbolType
+from clingo.symbol import Function, Number, Symbol, SymbolType, parse_term
 
 from . import chains
 from .grounding import Grounder, Outcome
@@ -77,6 +77,8 @@ class Parts:
         #: the current event time: chain entries before it are never joined again
         self.now = epoch
         self._str: Dict[Symbol, str] = {}
+        #: the other way round: a vertex by its text (reading models)
+        self._sym: Dict[str, Symbol] = {}
         #: positions of released slots and cells of dropped plan versions: what
         #: every later solve call still carries (clasp never frees variables)
         self.dead = 0
@@ -86,6 +88,7 @@ class Parts:
         text = self._str.get(sym)
         if text is None:
             text = self._str[sym] = str(sym)
+            self._sym[text] = sym
         return text
 
     @property
@@ -300,12 +303,21 @@ class Parts:
         """The plan of every slot's agent in a model."""
         by_slot = {p: a for a, p in slots.items()}
         plans: Dict[Agent, Cells] = {a: {} for a in slots}
-        for sym in outcome.atoms:
-            if sym.name == "at":
-                p, v, t = sym.arguments  # (each .arguments call builds the list anew)
-                if p.number in by_slot:
-                    plans[by_slot[p.number]][t.number + self.epoch] = v
+        for text in outcome.texts:
+            if text.startswith("at("):  # at(P,V,T): P and T are numbers, V the rest
+                p, rest = text[3:-1].split(",", 1)
+                v, t = rest.rsplit(",", 1)
+                agent = by_slot.get(int(p))
+                if agent is not None:
+                    plans[agent][int(t) + self.epoch] = self.vertex(v)
         return plans
+
+    def vertex(self, text: str) -> Symbol:
+        """The vertex printed as ``text`` (every slot's vertices went through :meth:`s`)."""
+        sym = self._sym.get(text)
+        if sym is None:
+            sym = self._sym[text] = parse_term(text)
+        return sym
 
     def hits(self, outcome: Outcome, slots: Dict[Agent, int]) -> Tuple[Set[Agent], Set[Agent]]:
         """The model's own collisions (step 3c): the slots' agents that collide
@@ -321,11 +333,11 @@ class Parts:
         places: Set[Tuple[Symbol, int]] = set()
         collided: Set[Agent] = set()
         struck: Set[Agent] = set()
-        for sym in outcome.atoms:
-            if sym.name == "hit" and len(sym.arguments) == 3:
+        for sym, text in zip(outcome.atoms, outcome.texts):
+            if text.startswith("hit("):
                 collided.add(by_slot[sym.arguments[0].number])
                 places.add((sym.arguments[1], sym.arguments[2].number + self.epoch))
-            elif sym.name == "hit_h" and len(sym.arguments) == 3:
+            elif text.startswith("hit_h("):
                 struck.add(self.holds[sym.arguments[0].number][0])
                 places.add((sym.arguments[1], sym.arguments[2].number + self.epoch))
         if places:

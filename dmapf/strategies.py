@@ -57,7 +57,7 @@ class Strategies(Steps):
             for sym in switches:
                 self.parts.g.set(sym, False)
         if best.sat:
-            replanned = {sym.arguments[0].number for sym in best.atoms if sym.name == "replan"}
+            replanned = best.replanned()
             chosen = [a for a in everyone if slots[a] in replanned]
             final = best
             if not best.stopped:
