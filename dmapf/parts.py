@@ -24,7 +24,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Dict, Iterable, List, Optional, Set, Tuple
 
-from clingo.symbol import Function, Number, Symbol, SymbolType, parse_term
+from clingo.symbol import Function, Number, Symbol, SymbolType
 
 from . import chains
 from .grounding import Grounder, Outcome
@@ -77,8 +77,6 @@ class Parts:
         #: the current event time: chain entries before it are never joined again
         self.now = epoch
         self._str: Dict[Symbol, str] = {}
-        #: the other way round: a vertex by its text (reading models)
-        self._sym: Dict[str, Symbol] = {}
         #: positions of released slots and cells of dropped plan versions: what
         #: every later solve call still carries (clasp never frees variables)
         self.dead = 0
@@ -88,7 +86,6 @@ class Parts:
         text = self._str.get(sym)
         if text is None:
             text = self._str[sym] = str(sym)
-            self._sym[text] = sym
         return text
 
     @property
@@ -303,21 +300,17 @@ class Parts:
         """The plan of every slot's agent in a model."""
         by_slot = {p: a for a, p in slots.items()}
         plans: Dict[Agent, Cells] = {a: {} for a in slots}
-        for text in outcome.texts:
+        for sym, text in zip(outcome.atoms, outcome.texts):
             if text.startswith("at("):  # at(P,V,T): P and T are numbers, V the rest
                 p, rest = text[3:-1].split(",", 1)
-                v, t = rest.rsplit(",", 1)
+                t = rest.rsplit(",", 1)[1]
                 agent = by_slot.get(int(p))
                 if agent is not None:
-                    plans[agent][int(t) + self.epoch] = self.vertex(v)
+                    # V from the atom, not from a dict by its text: plans that
+                    # shared those Symbol objects peaked 160 MB higher on
+                    # warehouse 100 (measured; why is not understood)
+                    plans[agent][int(t) + self.epoch] = sym.arguments[1]
         return plans
-
-    def vertex(self, text: str) -> Symbol:
-        """The vertex printed as ``text`` (every slot's vertices went through :meth:`s`)."""
-        sym = self._sym.get(text)
-        if sym is None:
-            sym = self._sym[text] = parse_term(text)
-        return sym
 
     def hits(self, outcome: Outcome, slots: Dict[Agent, int]) -> Tuple[Set[Agent], Set[Agent]]:
         """The model's own collisions (step 3c): the slots' agents that collide
