@@ -301,7 +301,7 @@ class Parts:
         by_slot = {p: a for a, p in slots.items()}
         plans: Dict[Agent, Cells] = {a: {} for a in slots}
         for sym, text in zip(outcome.atoms, outcome.texts):
-            if text.startswith("at("):  # at(P,V,T): P and T are numbers, V the rest
+            if text.startswith("at("):  # at(P,V,T): P and T from the text, V from the atom
                 p, rest = text[3:-1].split(",", 1)
                 t = rest.rsplit(",", 1)[1]
                 agent = by_slot.get(int(p))
