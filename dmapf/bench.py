@@ -37,7 +37,7 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from typing import Any, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple
 
-from dmapf import __version__, extras
+from dmapf import __version__, allocator, extras
 
 # -- the sweep ----------------------------------------------------------------
 
@@ -82,7 +82,7 @@ COLUMNS = ["row", "n", "existing", "new", "makespan", "strategy", "solved", "tim
            # beyond the brief's columns
            "solver_s", "plan_makespan", "moves", "delay_total", "status", "quality", "violations",
            # provenance (issue 15.4): what was measured, under which limit, when
-           "dmapf_version", "git_commit", "limit_s", "date"]
+           "dmapf_version", "git_commit", "limit_s", "date", "malloc"]
 
 # -- the published numbers ------------------------------------------------------
 #
@@ -234,9 +234,11 @@ def git_commit(root: str = ROOT) -> str:
 
 
 def provenance(limit: float) -> Dict[str, str]:
-    """The provenance columns of a CSV row: dmapf version, git commit, time limit, date (UTC)."""
+    """The provenance columns of a CSV row: dmapf version, git commit, time limit,
+    date (UTC), and the heap allocator the solver runs with (:mod:`dmapf.allocator`)."""
     date = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")
-    return {"dmapf_version": __version__, "git_commit": git_commit(), "limit_s": f"{limit:g}", "date": date}
+    return {"dmapf_version": __version__, "git_commit": git_commit(), "limit_s": f"{limit:g}", "date": date,
+            "malloc": allocator.chosen()}
 
 
 # -- running one strategy ---------------------------------------------------------
@@ -250,7 +252,7 @@ def dmapf_command() -> List[str]:
     if found:
         return [found]
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    return [sys.executable, "-c", f"import sys; sys.path.insert(0, {root!r}); from dmapf import app; app.cli()"]
+    return [sys.executable, "-c", f"import sys; sys.path.insert(0, {root!r}); from dmapf.__main__ import main; main()"]
 
 
 def strategy_available(cmd: Sequence[str], strategy: str) -> bool:

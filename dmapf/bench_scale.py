@@ -61,7 +61,7 @@ COLUMNS = ["row", "agents", "joining", "time_s", "peak_rss_mb", "events", "event
            "kind", "solver_s", "unplaced", "violations", "entry_wait", "lacam3_soc_lb", "lacam3_rss_mb",
            "lacam3_status",
            # provenance
-           "dmapf_version", "git_commit", "limit_s", "memory_limit_mb", "date"]
+           "dmapf_version", "git_commit", "limit_s", "memory_limit_mb", "date", "malloc"]
 
 WAREHOUSE = ("movingai/warehouse-10-20-10-2-1.map", "movingai/warehouse-10-20-10-2-1-random-1.scen")
 RANDOM10 = ("movingai/random-32-32-10.map", "movingai/random-32-32-10-random-1.scen")
@@ -414,10 +414,12 @@ def format_table(records: Sequence[Mapping[str, str]], rows: Optional[Sequence[S
     lines = ["| " + " | ".join(REPORT_COLUMNS) + " |", "|" + "---|" * len(REPORT_COLUMNS)]
     for rec in recs:
         lines.append("| " + " | ".join((rec.get(c) or "–").replace("|", "/") for c in REPORT_COLUMNS) + " |")
-    prov = sorted({(r.get("dmapf_version", ""), r.get("limit_s", ""), r.get("memory_limit_mb", "")) for r in recs})
+    prov = sorted({(r.get("dmapf_version", ""), r.get("limit_s", ""), r.get("memory_limit_mb", ""),
+                    r.get("malloc") or "not recorded") for r in recs})
     dates = sorted(r.get("date", "") for r in recs if r.get("date"))
     lines.append("")
-    lines += [f"dmapf {ver}, limit {limit} s, memory cap {mem or 'none'} MB" for ver, limit, mem in prov]
+    lines += [f"dmapf {ver}, limit {limit} s, memory cap {mem or 'none'} MB, heap {heap}"
+              for ver, limit, mem, heap in prov]
     if dates:
         lines.append(f"measured {dates[0]} .. {dates[-1]}; +dirty: the commit plus uncommitted tracked changes")
     return "\n".join(lines) + "\n"

@@ -12,22 +12,28 @@ from __future__ import annotations
 
 import sys
 
-import clingo
-import clingo.script
-from clingo.application import Application, clingo_main
-
-from .grounding import exit_if_left_running
-
-
-class _Clingo(Application):
-    """Plain clingo: the default main (or a program's own ``main``)."""
-
-    program_name = "clingo"
-    version = clingo.__version__
+from .allocator import preload
 
 
 def main() -> None:
-    """Entry point of ``dmapf-clingo`` (and of ``.venv/bin/clingo``, a link made by ``make setup``)."""
+    """Entry point of ``dmapf-clingo`` (and of ``.venv/bin/clingo``, a link made by ``make setup``).
+
+    jemalloc is preloaded first where the system has it (:mod:`dmapf.allocator`),
+    so clingo is imported only here.
+    """
+    preload()
+    import clingo
+    import clingo.script
+    from clingo.application import Application, clingo_main
+
+    from .grounding import exit_if_left_running
+
+    class _Clingo(Application):
+        """Plain clingo: the default main (or a program's own ``main``)."""
+
+        program_name = "clingo"
+        version = clingo.__version__
+
     clingo.script.enable_python()
     code = clingo_main(_Clingo(), sys.argv[1:])
     exit_if_left_running(code)  # a stop left gringo grounding in the method's Control: do not free it

@@ -22,7 +22,7 @@ from typing import Any, Dict, List, Sequence, TextIO
 
 import clingo
 
-from . import __version__
+from . import __version__, allocator
 from .result import Result
 from .report import summary, table
 
@@ -79,7 +79,7 @@ class Printer:
                   f"Time         : {_seconds(m.get('time_ms')):.3f}s (Grounding: {_seconds(m.get('ground_ms')):.3f}s"
                   f" Solving: {_seconds(m.get('solve_ms')):.3f}s)"]
         if self.stats and stats:
-            lines += stats_lines(stats)
+            lines += [f"Heap         : {allocator.in_use()}"] + stats_lines(stats)
         return lines
 
     def document(self, res: Result, files: Sequence[str], stats: Dict[str, Any], word: str) -> Dict[str, Any]:
