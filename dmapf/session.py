@@ -77,6 +77,8 @@ class Session:
         self.deviated: Dict[Agent, Cells] = {}
         #: inserting the initial team batch by batch (nothing has executed yet)
         self.building = False
+        #: whether a window grew since the event (or batch) began (:meth:`widen`)
+        self.widened = False
 
     # -- plumbing ---------------------------------------------------------------
     def fresh_parts(self, epoch: int = 0) -> Parts:
@@ -151,6 +153,7 @@ class Session:
         expansion cycling through more rounds.
         """
         grown = [a for a in agents if not self.bound_of(a).full]
+        self.widened = True
         if grown:
             for a in grown:
                 self.wider[a] = self.bound_of(a).grow()

@@ -20,6 +20,7 @@ from dmapf.grounding import Outcome, Stopped
 from dmapf.parts import ext
 from dmapf.report import names
 from dmapf.session import Agent, Assumptions, Unsolvable
+from dmapf.state import Bound
 
 
 class Strategies(Steps):
@@ -175,12 +176,17 @@ class Strategies(Steps):
         self.record.all_proven = False  # neither the horizon nor the soc is proven
         size = max(1, self.opts.batch)
         self.building = True
+        widened = [False, False]  # whether each of the last two batches needed wider windows
+        first: Optional[Bound] = None
         try:
             for i in range(0, len(team), size):
                 if i and self.worth_rebuilding(0):
                     self.rebuild(0)
-                if not self.insert(team[i:i + size], i):
+                if first is None and all(widened) and not self.first_bound().full:
+                    first = self.first_bound().grow()  # for good: the map is crowded
+                if not self.insert(team[i:i + size], i, first):
                     break
+                widened = [widened[1], self.widened]
             else:
                 return
         finally:
@@ -188,11 +194,26 @@ class Strategies(Steps):
         self.log.add("batch", 0, "initial team: a batch cannot be inserted; planning everyone jointly")
         self.plain(team)
 
-    def insert(self, batch: List[Agent], planned: int) -> bool:
-        """Insert one batch of the initial team by the method (an event at t=0)."""
+    def insert(self, batch: List[Agent], planned: int, first: Optional[Bound] = None) -> bool:
+        """Insert one batch of the initial team by the method (an event at t=0).
+
+        ``first``: the bound its windows start at, if not the first bound.
+        Once two batches in a row had to widen windows, all later ones start
+        one bound wider (:meth:`plan_team`): on the warehouse map nearly every
+        batch from the fifth on widened, and starting there saved the futile
+        rounds at the first bound (measured: warehouse 100 15.9 s instead of
+        20.0 s, 200 agents 184 planned after 63 s instead of 118 s), while on
+        random-32-32-10, where two batches in thirteen widened, apart, a wider
+        first bound would cost 13.5 s instead of 8.8 s.
+        """
         self.start_bound()
+        if first is not None:
+            self.bound = first
+        self.widened = False
         self.journal = {}
-        self.log.add("batch", 0, f"initial team: insert {names(batch)} with {planned} agents planned",
+        self.log.add("batch", 0, f"initial team: insert {names(batch)} with {planned} agents planned"
+                                 + (f" (windows from detour bound {first}: the last two batches widened)"
+                                    if first is not None else ""),
                      conflict=tuple(batch), nc=planned)
         try:
             self.resolve(0, batch)

@@ -371,6 +371,52 @@ def test_expansion_on_a_graph_with_integer_vertices() -> None:
     assert res.metrics["expansions"] >= 1 and res.changed == {Number(1)}
 
 
+def test_batches_start_wider_for_good_once_two_in_a_row_widened() -> None:
+    """The initial team (8x8, 15 % obstacles, 30 agents, batches of 4): the
+    sixth and seventh batches widen windows, so the eighth starts one bound
+    wider (its log line says so) and the plans stay valid; a batch before two
+    widening ones in a row starts at the first bound."""
+    from dmapf import generate
+    from dmapf.report import EventLog
+    text = generate.plain(8, 30, seed=1, density=0.15)
+    log = EventLog()
+    solve_and_validate(text, batch=4, log=log)
+    batches = log.of_kind("batch")
+    wider = [i for i, s in enumerate(batches) if "windows from detour bound 8/corridor 3" in s.text]
+    assert wider and wider == list(range(wider[0], len(batches)))  # from there on, for good
+    bounds = [s for s in log.of_kind("bound") if s.time == 0]
+    assert len(bounds) >= 2
+    # each batch before the first wider one started at the first bound
+    assert all("windows from" not in s.text for s in batches[:wider[0]])
+
+
+def test_the_widening_history_of_the_batches(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The rule itself: batches that widened (True) or not, in order, and the
+    first bound each batch got; ``--slack full`` has nothing to grow."""
+    from dmapf import generate
+    from dmapf.state import Bound
+    from dmapf.strategies import Strategies
+    pattern = [True, False, True, True, False, False]
+    seen: List[object] = []
+
+    def insert(self: Strategies, batch: list, planned: int, first: object = None) -> bool:
+        seen.append(first)
+        self.widened = pattern[len(seen) - 1]
+        for a in batch:
+            self.state.plan[a] = {0: self.inst.start[a]}
+        return True
+
+    monkeypatch.setattr(Strategies, "insert", insert)
+    text = generate.plain(8, 12, seed=1)
+    from dmapf.options import Options
+    app.solve_text(text, Options(batch=2))
+    wide = Bound(4, 2).grow()
+    assert seen == [None, None, None, None, wide, wide]
+    seen.clear()
+    app.solve_text(text, Options(batch=2, slack=None))
+    assert seen == [None] * 6
+
+
 def test_the_initial_team_has_no_settle_step_and_an_event_has() -> None:
     """Nothing has executed while the team is built batch by batch, so its
     batches skip settle; an event on existing plans with changed agents settles."""
