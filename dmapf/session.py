@@ -213,6 +213,44 @@ class Session:
                                f"{'optimal' if best.proven else 'budget reached'}")
         return best
 
+    def smaller_core(self, assume: Assumptions, slots: List[int]) -> List[Symbol]:
+        """An unsatisfiable core over the ``candidate(P)`` of ``slots``, shrunk
+        by deleting one slot at a time while the rest stays unsatisfiable.
+
+        clasp's core is not minimal: on the warehouse with 200 agents, one
+        batch's core named 9 agents while two of them blocked each other, and
+        growing all 9 windows to the widest bound before the plan existed took
+        100 s.  A slot left out of a check is no candidate there.
+        """
+        found = self.parts.g.core(assume, [ext("candidate", p) for p in slots]).core
+        core = sorted({sym.arguments[0].number for sym in found} & set(slots))
+        if len(core) <= 1:
+            return found
+        for p in list(core):
+            if len(core) == 1:
+                break
+            trial = [q for q in core if q != p]
+            out = self.check_without(assume, slots, trial)
+            if out is not None:
+                core = [q for q in trial if q in out]
+        return [ext("candidate", p) for p in core]
+
+    def check_without(self, assume: Assumptions, slots: List[int], trial: List[int]) -> Optional[set]:
+        """Whether only the slots of ``trial`` (of ``slots``) have no plan together:
+        the slots of their core if so, else ``None``."""
+        others = [ext("candidate", q) for q in slots if q not in trial]
+        for sym in others:
+            self.parts.g.set(sym, False)
+        try:
+            mine = [(sym, value) for sym, value in assume if sym.arguments[0].number in trial]
+            out = self.parts.g.core(mine, [ext("candidate", q) for q in trial])
+        finally:
+            for sym in others:
+                self.parts.g.set(sym, True)
+        if out.sat is not False:
+            return None
+        return {sym.arguments[0].number for sym in out.core} & set(trial)
+
     def solve_soft(self, slots: Dict[Agent, int], agents: List[Agent], nc: List[Agent],
                    kept: Sequence[Agent] = (), prefer: Sequence[Agent] = ()) -> Outcome:
         """Replan ``agents`` with collisions against ``nc`` as weak constraints
@@ -246,7 +284,7 @@ class Session:
             if best.sat is None:
                 best = self.solve(assume)
             if best.sat is False:  # which agents' windows are too tight: the slots of a core
-                best.core = self.parts.g.core(assume, [ext("candidate", p) for p in slots.values()]).core
+                best.core = self.smaller_core(assume, list(slots.values()))
             return best
         finally:
             for sym in switches:

@@ -417,6 +417,34 @@ def test_the_widening_history_of_the_batches(monkeypatch: pytest.MonkeyPatch) ->
     assert seen == [None] * 6
 
 
+POCKET = ("grid(11,4). agent(1..3). makespan(24).\n"
+          "start(1,(0,0)). goal(1,(10,0)). start(2,(10,0)). goal(2,(0,0)). start(3,(0,3)). goal(3,(6,3)).\n"
+          + " ".join(f"obstacle(({x},{y}))." for x in range(11) for y in (1, 2) if (x, y) != (9, 1)) + "\n")
+
+
+def test_only_the_agents_of_a_smallest_core_widen(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Agents 1 and 2 swap the ends of a one-cell corridor with one side pocket
+    (agent 2 waits in it 9 steps), agent 3 is elsewhere: step 3c has no plan
+    until both windows grow to slack 16.  clasp's core is made to name all
+    three; deleting agent 3 keeps it unsatisfiable, so only 1 and 2 widen."""
+    from dmapf.grounding import Grounder
+    from dmapf.report import EventLog
+    real = Grounder.core
+
+    def wide_core(self: Grounder, assumptions, assumed):  # type: ignore[no-untyped-def]
+        out = real(self, assumptions, assumed)
+        if out.sat is False and len(assumed) == 3:  # clasp's core, not minimal: every candidate
+            out.core = list(assumed)
+        return out
+
+    monkeypatch.setattr(Grounder, "core", wide_core)
+    log = EventLog()
+    res, _code = solve_and_validate(POCKET, log=log, expect="solved")
+    widened = [s.text for s in log.of_kind("bound")]
+    assert len(widened) == 2 and all("detour bound of {1,2} now" in text for text in widened), widened
+    assert res.metrics["soc"] == 35  # agent 2 waits 9 steps in the pocket
+
+
 def test_the_initial_team_has_no_settle_step_and_an_event_has() -> None:
     """Nothing has executed while the team is built batch by batch, so its
     batches skip settle; an event on existing plans with changed agents settles."""
