@@ -200,11 +200,12 @@ class Strategies(Steps):
         ``first``: the bound its windows start at, if not the first bound.
         Once two batches in a row had to widen windows, all later ones start
         one bound wider (:meth:`plan_team`): on the warehouse map nearly every
-        batch from the fifth on widened, and starting there saved the futile
-        rounds at the first bound (measured: warehouse 100 15.9 s instead of
-        20.0 s, 200 agents 184 planned after 63 s instead of 118 s), while on
-        random-32-32-10, where two batches in thirteen widened, apart, a wider
-        first bound would cost 13.5 s instead of 8.8 s.
+        batch from the fifth on widened, and starting there saves the futile
+        rounds at the first bound (measured: warehouse 100 12.8 s instead of
+        20.0 s; warehouse 200 solved in 168 s, where 184 agents were planned
+        after 118 s without it), while on random-32-32-10, where two batches in
+        thirteen widened, apart, every batch at the wider bound cost 13.5 s
+        instead of 8.8 s (README, "Planning the initial team").
         """
         self.start_bound()
         if first is not None:
@@ -212,7 +213,7 @@ class Strategies(Steps):
         self.widened = False
         self.journal = {}
         self.log.add("batch", 0, f"initial team: insert {names(batch)} with {planned} agents planned"
-                                 + (f" (windows from detour bound {first}: the last two batches widened)"
+                                 + (f" (windows from detour bound {first}: two batches in a row widened)"
                                     if first is not None else ""),
                      conflict=tuple(batch), nc=planned)
         try:
