@@ -12,7 +12,7 @@ are in :mod:`dmapf.control`.
 from __future__ import annotations
 
 import ctypes
-from typing import Any, Dict, Iterable, List, Optional, Sequence, Tuple
+from typing import Any, Dict, Iterable, List, Optional, Sequence, Set, Tuple
 
 import clingo
 from clingo.symbol import Symbol
@@ -235,9 +235,9 @@ class Session:
                 core = [q for q in trial if q in out]
         return [ext("candidate", p) for p in core]
 
-    def check_without(self, assume: Assumptions, slots: List[int], trial: List[int]) -> Optional[set]:
+    def check_without(self, assume: Assumptions, slots: List[int], trial: List[int]) -> Optional[Set[int]]:
         """Whether only the slots of ``trial`` (of ``slots``) have no plan together:
-        the slots of their core if so, else ``None``."""
+        the slots of their core if so (all of them if the core names none), else ``None``."""
         others = [ext("candidate", q) for q in slots if q not in trial]
         for sym in others:
             self.parts.g.set(sym, False)
@@ -249,7 +249,7 @@ class Session:
                 self.parts.g.set(sym, True)
         if out.sat is not False:
             return None
-        return {sym.arguments[0].number for sym in out.core} & set(trial)
+        return ({sym.arguments[0].number for sym in out.core} & set(trial)) or set(trial)
 
     def solve_soft(self, slots: Dict[Agent, int], agents: List[Agent], nc: List[Agent],
                    kept: Sequence[Agent] = (), prefer: Sequence[Agent] = ()) -> Outcome:
