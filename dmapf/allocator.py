@@ -40,6 +40,8 @@ MARK = "DMAPF_MALLOC_PRELOADED"
 JEMALLOC = ("libjemalloc.so.2", "libjemalloc.so")
 LIBDIRS = ("/usr/lib/x86_64-linux-gnu", "/usr/lib/aarch64-linux-gnu", "/usr/lib64", "/usr/lib",
            "/usr/local/lib", "/lib/x86_64-linux-gnu", "/lib64")
+#: allocators known by name in a library path (a preload of one is the caller's choice)
+ALLOCATORS = ("jemalloc", "tcmalloc", "mimalloc")
 
 
 def find_jemalloc(prefixes: Sequence[str] = ()) -> Optional[str]:
@@ -68,13 +70,18 @@ def command(env: Mapping[str, str], argv: Sequence[str], platform: str,
     if library is None or not os.path.isfile(library):
         return None
     preloaded = env.get("LD_PRELOAD", "")
-    if any(name in preloaded for name in ("jemalloc", "tcmalloc", "mimalloc")) or \
+    if any(name in preloaded for name in ALLOCATORS) or \
             library in preloaded.replace(":", " ").split():
         return None  # an allocator is preloaded already: the caller's choice
     out = dict(env)
     out["LD_PRELOAD"] = f"{library} {preloaded}".strip()
     out[MARK] = library
     return out
+
+
+def _restart(argv: List[str]) -> Optional[Dict[str, str]]:
+    """:func:`command` for this process: its environment, platform and the jemalloc found."""
+    return command(os.environ, argv, sys.platform, find_jemalloc([sys.base_prefix, sys.prefix]))
 
 
 def preload() -> None:
@@ -85,8 +92,7 @@ def preload() -> None:
     standard streams and its signals' defaults, so a caller sees no difference.
     """
     argv: List[str] = list(getattr(sys, "orig_argv", []))
-    env = command(os.environ, argv, sys.platform,
-                  find_jemalloc([sys.base_prefix, sys.prefix]))
+    env = _restart(argv)
     if env is None:
         return
     sys.stdout.flush()
@@ -103,7 +109,7 @@ def in_use() -> str:
     try:
         with open("/proc/self/maps", encoding="utf-8") as maps:
             for line in maps:
-                for name in ("jemalloc", "tcmalloc", "mimalloc"):
+                for name in ALLOCATORS:
                     if name in line:
                         return os.path.basename(line.split()[-1])
     except OSError:
@@ -115,5 +121,5 @@ def chosen() -> str:
     """The heap allocator a ``dmapf`` started from this process runs with
     (the benchmarks' provenance): the library :func:`preload` would choose,
     or this process's own (inherited through ``LD_PRELOAD``)."""
-    env = command(os.environ, ["dmapf"], sys.platform, find_jemalloc([sys.base_prefix, sys.prefix]))
+    env = _restart(["dmapf"])
     return os.path.basename(env[MARK]) if env else in_use()

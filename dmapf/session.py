@@ -77,7 +77,8 @@ class Session:
         self.deviated: Dict[Agent, Cells] = {}
         #: inserting the initial team batch by batch (nothing has executed yet)
         self.building = False
-        #: whether a window grew since the event (or batch) began (:meth:`widen`)
+        #: whether a window grew since the event, batch or phase began
+        #: (:meth:`widen`; :meth:`start_bound` resets it)
         self.widened = False
 
     # -- plumbing ---------------------------------------------------------------
@@ -137,6 +138,7 @@ class Session:
         """Every window of a new event (or phase) starts at the first bound."""
         self.bound = self.first_bound()
         self.wider = {}
+        self.widened = False
 
     def bound_of(self, agent: Agent) -> Bound:
         """The bound of ``agent``'s window: the event's, or its own if that grew further."""

@@ -176,17 +176,17 @@ class Strategies(Steps):
         self.record.all_proven = False  # neither the horizon nor the soc is proven
         size = max(1, self.opts.batch)
         self.building = True
-        widened = [False, False]  # whether each of the last two batches needed wider windows
+        streak = 0  # batches in a row that needed wider windows
         first: Optional[Bound] = None
         try:
             for i in range(0, len(team), size):
                 if i and self.worth_rebuilding(0):
                     self.rebuild(0)
-                if first is None and all(widened) and not self.first_bound().full:
+                if first is None and streak >= 2 and not self.first_bound().full:
                     first = self.first_bound().grow()  # for good: the map is crowded
                 if not self.insert(team[i:i + size], i, first):
                     break
-                widened = [widened[1], self.widened]
+                streak = streak + 1 if self.widened else 0
             else:
                 return
         finally:
@@ -210,7 +210,6 @@ class Strategies(Steps):
         self.start_bound()
         if first is not None:
             self.bound = first
-        self.widened = False
         self.journal = {}
         self.log.add("batch", 0, f"initial team: insert {names(batch)} with {planned} agents planned"
                                  + (f" (windows from detour bound {first}: two batches in a row widened)"
