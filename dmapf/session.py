@@ -231,6 +231,8 @@ class Session:
         for p in list(core):
             if len(core) == 1:
                 break
+            if p not in core:  # an earlier check's core already left it out
+                continue
             trial = [q for q in core if q != p]
             out = self.check_without(assume, slots, trial)
             if out is not None:
