@@ -69,7 +69,7 @@ def execute(inst: Instance, opts: Options, stopper: Optional[Stopper] = None, lo
     stopper = stopper or Stopper(opts.time_limit)
     log = log if log is not None else EventLog(stderr if opts.trace else None)
     res, code, method = solve(inst, opts, stopper, log, args, ctl)
-    add_meta(res, inst, opts, method.parts.g.ctl)
+    add_meta(res, inst, opts, method.parts.g.provenance())
     return res, code, method
 
 
@@ -111,6 +111,8 @@ OPTIONS: List[Tuple[str, str, str]] = [
     ("keep", "<plan>", "Step 3c, below the collisions: {current: keep each existing agent's plan before the "
      "event where possible|none: no preference (the paper)}"),
     ("format", "<f>", "The --online protocol: {facts: fact batches ended by '---'|json: one JSON object per line}"),
+    ("control-process", "<m>", "A rebuilt Control runs {auto: in a child process for --online or events|"
+     "yes: in a child process|no: in this one} (README 'Long streams')"),
 ]
 #: dmapf's flags: (name, help)
 FLAGS: List[Tuple[str, str]] = [
@@ -182,6 +184,7 @@ def options_from(values: Dict[str, str], flags: Dict[str, bool], limit: Optional
         expand_budget=_count(get("expand-budget", str(d.expand_budget)), "expand-budget", 1),
         on_occupied=_choice(get("on-occupied", d.on_occupied), "on-occupied"),
         keep=_choice(get("keep", d.keep), "keep"),
+        control_process=_choice(get("control-process", d.control_process), "control-process"),
         format=_choice(get("format", d.format), "format"), time_limit=limit)
 
 

@@ -115,6 +115,12 @@ class Outcome:
             self._texts = (self.atoms, [str(sym) for sym in self.atoms])
         return self._texts[1]
 
+    def set_texts(self, texts: List[str]) -> None:
+        """Give the model as the text of its atoms only (a Control in another
+        process: :mod:`dmapf.worker`); ``atoms`` stays empty."""
+        self.atoms = []
+        self._texts = (self.atoms, texts)
+
     def replanned(self) -> Set[int]:
         """The slots replanned in the model (``replan/1``)."""
         return {int(text[7:-1]) for text in self.texts if text.startswith("replan(")}
@@ -235,9 +241,10 @@ def add_up(total: Dict[str, Any], part: Dict[str, Any]) -> Dict[str, Any]:
 class Grounder:
     """One Control with the encodings and the graph grounded (``base``)."""
 
-    def __init__(self, inst: Instance, stopper: Stopper, retime: bool = False,
+    def __init__(self, base: str, stopper: Stopper, retime: bool = False,
                  args: Sequence[str] = (), ctl: Optional[clingo.Control] = None,
                  like: Optional[Settings] = None) -> None:
+        """``base``: the graph's facts (:func:`graph_facts`), grounded with the ``base`` part."""
         self.stopper = stopper
         #: a Control made by clingo's application (with its options), or a new
         #: one with ``args`` and the settings ``like`` of the Control it replaces
@@ -254,7 +261,18 @@ class Grounder:
         self.ground_ms = 0
         self.solve_ms = 0
         self.solve_calls = 0
-        self.ground(graph_facts(inst), [("base", [])], check=False)  # a stop is seen by the run
+        self.ground(base, [("base", [])], check=False)  # a stop is seen by the run
+
+    def settings(self) -> Settings:
+        """This Control's clingo settings that differ from the defaults (a rebuild keeps them)."""
+        return settings(self.ctl)
+
+    def provenance(self) -> Tuple[str, Dict[str, str]]:
+        """The solver's seed and the changed clingo options, for ``meta/2``."""
+        return str(self.ctl.configuration.solver.seed), clingo_options(self.ctl)
+
+    def close(self) -> None:
+        """Nothing to end: the Control is freed with this object (a rebuild)."""
 
     def statistics(self) -> Dict[str, Any]:
         """clasp's statistics of this Control summed over its solve calls, and

@@ -21,10 +21,13 @@ FORMATS = ("facts", "json")
 #: before the event (``current``), or none, as in the paper (``none``)
 KEEP = ("current", "none")
 
+#: where a rebuilt Control runs (:mod:`dmapf.worker`)
+CONTROL_PROCESS = ("auto", "yes", "no")
+
 #: the options with a fixed set of values (the command line's and the library's)
 CHOICES = {"strategy": STRATEGIES, "on_goal": ("stay", "vanish"), "horizon": ("absolute", "relative"),
            "quality": ("soc", "any"), "initial": INITIAL, "on_occupied": ON_OCCUPIED, "format": FORMATS,
-           "keep": KEEP}
+           "keep": KEEP, "control_process": CONTROL_PROCESS}
 
 #: the largest count option (budgets, batch, bounds): clasp's solve limits are 32-bit
 MAX_COUNT = 2 ** 32 - 1
@@ -71,6 +74,9 @@ class Options:
     keep: str = "current"
     #: agents per batch of ``--initial batches``
     batch: int = 8
+    #: a rebuilt Control runs in a child process (``yes``), in this one
+    #: (``no``), or in a child for an online run or one with events (``auto``)
+    control_process: str = "auto"
     #: ``joint``: find the smallest horizon (True) or plan to the makespan
     #: directly, like the seed's first answer set (the Table-1 generator)
     smallest_horizon: bool = True

@@ -24,7 +24,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Dict, Iterable, List, Optional, Set, Tuple
 
-from clingo.symbol import Function, Number, Symbol, SymbolType
+from clingo.symbol import Function, Number, Symbol, SymbolType, parse_term
 
 from . import chains
 from .grounding import Grounder, Outcome
@@ -77,6 +77,7 @@ class Parts:
         #: the current event time: chain entries before it are never joined again
         self.now = epoch
         self._str: Dict[Symbol, str] = {}
+        self._vertex: Dict[str, Symbol] = {}
         #: positions of released slots and cells of dropped plan versions: what
         #: every later solve call still carries (clasp never frees variables)
         self.dead = 0
@@ -300,17 +301,24 @@ class Parts:
         """The plan of every slot's agent in a model."""
         by_slot = {p: a for a, p in slots.items()}
         plans: Dict[Agent, Cells] = {a: {} for a in slots}
-        for sym, text in zip(outcome.atoms, outcome.texts):
+        atoms = outcome.atoms or [None] * len(outcome.texts)  # a Control in another process: text only
+        for sym, text in zip(atoms, outcome.texts):
             if text.startswith("at("):  # at(P,V,T): P and T from the text, V from the atom
                 p, rest = text[3:-1].split(",", 1)
-                t = rest.rsplit(",", 1)[1]
+                v, t = rest.rsplit(",", 1)
                 agent = by_slot.get(int(p))
                 if agent is not None:
-                    # V from the atom, not from a dict by its text: plans that
-                    # shared those Symbol objects peaked 160 MB higher on
-                    # warehouse 100 (measured; why is not understood)
-                    plans[agent][int(t) + self.epoch] = sym.arguments[1]
+                    # V from the atom where there is one, not from a dict by
+                    # its text: plans that shared those Symbol objects peaked
+                    # 160 MB higher on warehouse 100 (measured; why is not understood)
+                    plans[agent][int(t) + self.epoch] = self.vertex(v) if sym is None else sym.arguments[1]
         return plans
+
+    def vertex(self, text: str) -> Symbol:
+        """The vertex whose text is ``text`` (models of a Control in another process)."""
+        if not self._vertex:
+            self._vertex = {str(v): v for v in self.state.inst.vertices}
+        return self._vertex[text]
 
     def hits(self, outcome: Outcome, slots: Dict[Agent, int]) -> Tuple[Set[Agent], Set[Agent]]:
         """The model's own collisions (step 3c): the slots' agents that collide
@@ -326,7 +334,9 @@ class Parts:
         places: Set[Tuple[Symbol, int]] = set()
         collided: Set[Agent] = set()
         struck: Set[Agent] = set()
-        for sym, text in zip(outcome.atoms, outcome.texts):
+        for text in outcome.texts:
+            if text.startswith("hit"):
+                sym = parse_term(text)  # a collision is rare: its symbol costs nothing
             if text.startswith("hit("):
                 collided.add(by_slot[sym.arguments[0].number])
                 places.add((sym.arguments[1], sym.arguments[2].number + self.epoch))

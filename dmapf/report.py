@@ -19,7 +19,6 @@ import clingo
 from clingo.symbol import String, Symbol
 
 from . import __version__
-from .grounding import clingo_options
 from .instance import Instance
 from .options import Options
 from .result import Result
@@ -234,18 +233,19 @@ METHOD_SETS = ("solve.solve_limit", "solve.opt_mode")
 NOT_META = ("out", "trace", "snapshots")
 
 
-def add_meta(res: Result, inst: Instance, opts: Options, ctl: Optional[clingo.Control] = None) -> None:
+def add_meta(res: Result, inst: Instance, opts: Options,
+             provenance: Optional[Tuple[str, Dict[str, str]]] = None) -> None:
     """Provenance as clean terms: versions, every option (dmapf's and clingo's
-    changed ones), the seed and the instance hash."""
+    changed ones: the Control's ``provenance()``), the seed and the instance hash."""
     res.meta.update(version=__version__, clingo_version=clingo.__version__, strategy=opts.strategy,
                     instance_sha256=inst.sha256)
     for key, value in sorted(vars(opts).items()):
         if key not in NOT_META:
             res.meta[f"option({key})"] = "none" if value is None else str(value).lower() \
                 if isinstance(value, bool) else str(value)
-    if ctl is not None:
-        res.meta["seed"] = str(ctl.configuration.solver.seed)
-        for key, value in clingo_options(ctl).items():
+    if provenance is not None:
+        res.meta["seed"], changed = provenance
+        for key, value in changed.items():
             if key in METHOD_SETS:
                 continue
             res.meta[f"clingo({String(key)})"] = value

@@ -18,7 +18,8 @@ import clingo
 from clingo.symbol import Symbol
 
 from dmapf.events import Event
-from dmapf.grounding import Grounder, Outcome, Settings, Stopper, add_up, settings
+from dmapf import worker
+from dmapf.grounding import Grounder, Outcome, Settings, Stopper, add_up, graph_facts
 from dmapf.instance import Instance
 from dmapf.options import Options
 from dmapf.parts import Parts, ext
@@ -82,13 +83,19 @@ class Session:
         self.widened = False
 
     # -- plumbing ---------------------------------------------------------------
-    def fresh_parts(self, epoch: int = 0) -> Parts:
+    def fresh_parts(self, epoch: int = 0, rebuilt: bool = False) -> Parts:
         """A new Control with the graph grounded, and no parts yet; its times count
         from ``epoch`` (the retime tier's facts and difference variables use
-        absolute times: always 0 there)."""
+        absolute times: always 0 there).  A rebuilt Control runs in a process
+        of its own where ``--control-process`` says so (:mod:`dmapf.worker`)."""
         retime = self.opts.strategy == "retime"
-        grounder = Grounder(self.inst, self.stopper, retime=retime, args=self.args, ctl=self._ctl,
-                            like=self.settings)
+        base = graph_facts(self.inst)
+        grounder: Any
+        if rebuilt and worker.wanted(self.opts.control_process, self.opts.online or bool(self.pending)):
+            grounder = worker.ControlProcess(base, self.stopper, retime=retime, args=self.args, like=self.settings)
+        else:
+            grounder = Grounder(base, self.stopper, retime=retime, args=self.args, ctl=self._ctl,
+                                like=self.settings)
         self._ctl = None  # a rebuild makes a new Control with the same clingo settings
         return Parts(grounder, self.state, vanish=self.opts.on_goal == "vanish", epoch=0 if retime else epoch)
 
@@ -117,9 +124,10 @@ class Session:
         for key, value in (("ground_ms", g.ground_ms), ("solve_ms", g.solve_ms), ("solve_calls", g.solve_calls)):
             self.spent[key] += value
         self.spent_stats = add_up(self.spent_stats, g.statistics())
-        self.settings = settings(g.ctl)
+        self.settings = g.settings()
+        g.close()
         del g
-        self.parts = self.fresh_parts(t)  # the old Control is freed here
+        self.parts = self.fresh_parts(t, rebuilt=True)  # the old Control is freed here
         release_memory()
         for a in sorted(self.state.plan):
             future = {tt: v for tt, v in self.state.plan[a].items() if tt >= t}

@@ -148,11 +148,11 @@ def test_a_stop_during_a_long_grounding_is_not_delayed_by_it() -> None:
 
     from clingo.symbol import Function, Number
 
-    from dmapf.grounding import Grounder, Stopped, Stopper
+    from dmapf.grounding import Grounder, Stopped, Stopper, graph_facts
     from dmapf.instance import load_text
 
     stopper = Stopper()
-    g = Grounder(load_text("grid(2,1). makespan(1). agent(1). start(1,(0,0)). goal(1,(1,0))."), stopper)
+    g = Grounder(graph_facts(load_text("grid(2,1). makespan(1). agent(1). start(1,(0,0)). goal(1,(1,0)).")), stopper)
     threading.Timer(0.05, lambda: setattr(stopper, "flag", True)).start()
     with pytest.raises(Stopped):  # a million atoms: over a second, far longer than the 50 ms
         g.ground("big(X,Y) :- X = 1..1000, Y = 1..1000.", [])

@@ -1,0 +1,139 @@
+"""A rebuilt Control in a process of its own (:mod:`dmapf.worker`).
+
+The child must change nothing but where the memory lives: the same plans as
+one process, the same stops, and clear errors when the child fails.  Every
+plan goes through the validator (:func:`conftest.solve_and_validate`).
+"""
+from __future__ import annotations
+
+import os
+import signal
+import threading
+
+import pytest
+from clingo.symbol import Function, Number
+
+from conftest import grid_text, load_text, solve_and_validate
+from dmapf import session, worker
+from dmapf.grounding import OutOfMemory, Stopped, Stopper, graph_facts
+from test_events import random_stream
+
+GRID = graph_facts(load_text("grid(2,1). makespan(1). agent(1). start(1,(0,0)). goal(1,(1,0))."))
+
+
+def plans(res) -> dict:
+    """A result's plans, comparable across runs."""
+    return {str(a): sorted((t, str(v)) for t, v in cells.items()) for a, cells in res.plans.items()}
+
+
+def children(monkeypatch: pytest.MonkeyPatch) -> list:
+    """The :class:`~dmapf.worker.ControlProcess` objects made from now on."""
+    made = []
+    original = worker.ControlProcess.__init__
+
+    def counting(self, *args, **kwargs) -> None:
+        made.append(self)
+        original(self, *args, **kwargs)
+
+    monkeypatch.setattr(worker.ControlProcess, "__init__", counting)
+    return made
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_a_child_process_gives_the_plans_of_one_process(seed: int, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Rebuilt before every batch and every event, the run in child processes
+    gives exactly the plans, statuses and event results of the run in one."""
+    text, on_goal = random_stream(seed)
+    monkeypatch.setattr(session, "REBUILD_DEAD_WEIGHT", -1)
+    monkeypatch.setattr(session, "REBUILD_DEAD", -10 ** 6)
+    made = children(monkeypatch)
+    try:
+        alone, _ = solve_and_validate(text, on_goal=on_goal, batch=1, control_process="no")
+    except Exception as err:  # pragma: no cover - an invalid random instance
+        pytest.skip(f"instance refused: {err}")
+    assert not made
+    child, _ = solve_and_validate(text, on_goal=on_goal, batch=1, control_process="yes")
+    assert len(made) == child.metrics["rebuilds"] > 0
+    assert plans(child) == plans(alone)
+    assert child.status == alone.status
+    assert [e[:3] for e in child.events] == [e[:3] for e in alone.events]
+
+
+def test_auto_uses_a_child_for_streams_only() -> None:
+    assert worker.wanted("auto", stream=True) and not worker.wanted("auto", stream=False)
+    assert worker.wanted("yes", stream=False) and not worker.wanted("no", stream=True)
+
+
+def test_a_stop_reaches_the_childs_grounding() -> None:
+    """gringo cannot be interrupted: the child abandons the part, and the parent
+    raises :class:`Stopped` at once and touches that Control no more."""
+    stopper = Stopper()
+    g = worker.ControlProcess(GRID, stopper)
+    g.ground("big(X,Y) :- X = 1..2000, Y = 1..1000.", [])
+    threading.Timer(0.1, lambda: setattr(stopper, "flag", True)).start()
+    with pytest.raises(Stopped):
+        g.solve([], optimize=False)
+    assert g.abandoned
+    with pytest.raises(Stopped):
+        g.ground("a.", [])
+    g.child.proc.kill()
+
+
+def test_an_anytime_solve_in_the_child_returns_its_best_model_at_a_stop() -> None:
+    stopper = Stopper()
+    g = worker.ControlProcess(GRID, stopper)
+    g.ground("{ p(1..60) }. :~ p(X). [-1,X]  #show p/1.", [])
+    out = g.solve([], optimize=True)
+    assert out.sat and out.proven and len(out.texts) == 60
+    g.ground("{ q(1..400) }. :- #count { X : q(X) } = 200. :~ q(X), q(Y), X < Y, X+Y != 401. [1,X,Y]", [])
+    threading.Timer(0.3, lambda: setattr(stopper, "flag", True)).start()
+    out = g.solve([], optimize=True, anytime=True)
+    assert out.stopped and not out.proven
+    g.close()
+
+
+def test_a_child_that_dies_is_a_clear_error() -> None:
+    """The kernel's out-of-memory killer ends a child with SIGKILL: the run
+    stops as for clingo running out of memory (exit 33, its result written)."""
+    g = worker.ControlProcess(GRID, Stopper())
+    os.kill(g.child.proc.pid, signal.SIGKILL)
+    with pytest.raises(OutOfMemory, match="process ended"):
+        g.solve([], optimize=False)
+
+
+def test_a_clingo_error_in_the_child_is_raised_in_the_parent() -> None:
+    """A grounding is answered later: its error comes with the next call that waits."""
+    g = worker.ControlProcess(GRID, Stopper())
+    g.ground("p(.", [])
+    with pytest.raises(RuntimeError, match="parsing failed"):
+        g.solve([], optimize=False)
+    g.close()
+
+
+def test_externals_assumptions_and_cores_cross_the_pipe() -> None:
+    """An external assigned in the parent is what the child's solver sees."""
+    g = worker.ControlProcess(GRID, Stopper())
+    g.ground("#external e(1). #external f(1). p :- e(1). :- f(1), p. #show p/0.", [])
+    e, f = Function("e", [Number(1)]), Function("f", [Number(1)])
+    g.declare(e)
+    g.declare(f)
+    assert g.solve([], optimize=False).texts == []
+    g.set(e, True)
+    assert g.solve([], optimize=False).texts == ["p"]
+    g.set(f, True)
+    assert g.solve([], optimize=False).sat is False
+    assert set(map(str, g.core([], [e, f]).core)) == {"e(1)", "f(1)"}
+    g.release(f)
+    assert g.solve([], optimize=False).texts == ["p"]
+    assert g.solve_calls == 5
+    g.close()
+
+
+def test_the_default_runs_a_streams_rebuilt_control_in_a_child(monkeypatch: pytest.MonkeyPatch) -> None:
+    """``auto`` on an instance with joins: every rebuild in a child, valid plans."""
+    made = children(monkeypatch)
+    monkeypatch.setattr(session, "REBUILD_DEAD", -10 ** 6)
+    agents = {1: ((0, 0), (4, 4)), 2: ((4, 0), (0, 4))}
+    extra = "agent(3). start(3,(0,4)). goal(3,(4,0)). join(3,2). agent(4). start(4,(4,4)). goal(4,(0,0)). join(4,3)."
+    res, _ = solve_and_validate(grid_text(5, 5, agents, 16, extra=extra), expect="solved")
+    assert res.metrics["rebuilds"] == len(made) > 0
