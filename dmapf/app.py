@@ -111,8 +111,8 @@ OPTIONS: List[Tuple[str, str, str]] = [
     ("keep", "<plan>", "Step 3c, below the collisions: {current: keep each existing agent's plan before the "
      "event where possible|none: no preference (the paper)}"),
     ("format", "<f>", "The --online protocol: {facts: fact batches ended by '---'|json: one JSON object per line}"),
-    ("control-process", "<m>", "A rebuilt Control runs {auto: in a child process for --online or events|"
-     "yes: in a child process|no: in this one} (README 'Long streams')"),
+    ("control-process", "<m>", "A rebuilt Control runs {yes: in a child process, which a rebuild ends|"
+     "no: in this process} (README 'Long streams')"),
 ]
 #: dmapf's flags: (name, help)
 FLAGS: List[Tuple[str, str]] = [

@@ -297,8 +297,43 @@ sys.exit(code if code >= 0 else 128 - code)
 """
 
 
+def _descendants(pid: int) -> List[int]:
+    """The processes below ``pid`` (Linux ``/proc``; empty elsewhere)."""
+    found: List[int] = []
+    try:
+        with open(f"/proc/{pid}/task/{pid}/children") as handle:
+            children = [int(c) for c in handle.read().split()]
+    except (OSError, ValueError):
+        return found
+    for child in children:
+        found += [child] + _descendants(child)
+    return found
+
+
+def _rss_kb(pid: int) -> int:
+    """A process's resident set now (KB), 0 if it is gone."""
+    try:
+        with open(f"/proc/{pid}/status") as handle:
+            for line in handle:
+                if line.startswith("VmRSS:"):
+                    return int(line.split()[1])
+    except (OSError, ValueError):
+        pass
+    return 0
+
+
+def tree_rss_kb(pid: int) -> int:
+    """The summed resident set of the processes below ``pid`` (the solver and
+    its Controls' processes, :mod:`dmapf.worker`), KB."""
+    return sum(_rss_kb(p) for p in _descendants(pid))
+
+
 def run_child(cmd: Sequence[str], kill_after: float, stdout_path: str, stderr_path: str) -> Outcome:
-    """Run ``cmd``; exit code, wall time and peak RSS (KB) from :func:`os.wait4`.
+    """Run ``cmd``; exit code, wall time and peak RSS (KB).
+
+    The peak RSS is the larger of :func:`os.wait4`'s (the largest single
+    process of the tree) and the summed RSS of the whole tree, sampled every
+    0.1 s: dmapf runs a rebuilt Control in a child process.
 
     The command runs under :data:`LAUNCHER` in a new session; the whole group
     is killed after ``kill_after`` s.  Polls with ``WNOHANG`` so the group is
@@ -315,10 +350,13 @@ def run_child(cmd: Sequence[str], kill_after: float, stdout_path: str, stderr_pa
         proc = subprocess.Popen([sys.executable, "-S", "-c", LAUNCHER, report] + list(cmd), stdout=out,
                                 stderr=err, stdin=subprocess.DEVNULL, start_new_session=True)
         killed = False
+        tree_peak, sampled = 0, 0.0
         while True:
             pid, status, usage = os.wait4(proc.pid, os.WNOHANG)
             if pid == proc.pid:
                 break
+            if time.monotonic() - sampled >= 0.1:
+                tree_peak, sampled = max(tree_peak, tree_rss_kb(proc.pid)), time.monotonic()
             if not killed and time.monotonic() - start > kill_after:
                 killed = True
                 try:
@@ -337,7 +375,7 @@ def run_child(cmd: Sequence[str], kill_after: float, stdout_path: str, stderr_pa
         os.unlink(report)
     except (OSError, ValueError):
         pass
-    return Outcome(code, wall, rss, killed)
+    return Outcome(code, wall, max(rss, tree_peak), killed)
 
 
 def validate_files(instance: str, result_path: str, on_goal: str = "stay",

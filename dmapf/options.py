@@ -22,7 +22,7 @@ FORMATS = ("facts", "json")
 KEEP = ("current", "none")
 
 #: where a rebuilt Control runs (:mod:`dmapf.worker`)
-CONTROL_PROCESS = ("auto", "yes", "no")
+CONTROL_PROCESS = ("yes", "no")
 
 #: the options with a fixed set of values (the command line's and the library's)
 CHOICES = {"strategy": STRATEGIES, "on_goal": ("stay", "vanish"), "horizon": ("absolute", "relative"),
@@ -74,9 +74,8 @@ class Options:
     keep: str = "current"
     #: agents per batch of ``--initial batches``
     batch: int = 8
-    #: a rebuilt Control runs in a child process (``yes``), in this one
-    #: (``no``), or in a child for an online run or one with events (``auto``)
-    control_process: str = "auto"
+    #: a rebuilt Control runs in a child process (``yes``) or in this one (``no``)
+    control_process: str = "yes"
     #: ``joint``: find the smallest horizon (True) or plan to the makespan
     #: directly, like the seed's first answer set (the Table-1 generator)
     smallest_horizon: bool = True

@@ -87,11 +87,11 @@ class Session:
         """A new Control with the graph grounded, and no parts yet; its times count
         from ``epoch`` (the retime tier's facts and difference variables use
         absolute times: always 0 there).  A rebuilt Control runs in a process
-        of its own where ``--control-process`` says so (:mod:`dmapf.worker`)."""
+        of its own unless ``--control-process no`` (:mod:`dmapf.worker`)."""
         retime = self.opts.strategy == "retime"
         base = graph_facts(self.inst)
         grounder: Any
-        if rebuilt and worker.wanted(self.opts.control_process, self.opts.online or bool(self.pending)):
+        if rebuilt and self.opts.control_process == "yes":
             grounder = worker.ControlProcess(base, self.stopper, retime=retime, args=self.args, like=self.settings)
         else:
             grounder = Grounder(base, self.stopper, retime=retime, args=self.args, ctl=self._ctl,

@@ -3,11 +3,10 @@
 clingo keeps every symbol a grounding creates until the process ends
 (potassco/clingo#203), and the heap pages those symbols share with a freed
 Control stay resident.  A long stream therefore grew by some 0.4 MB per
-event however often its Control was rebuilt.  With ``--control-process``
-(the default for a stream: :func:`wanted`) every Control from the first
-rebuild on lives in a child process (``python -m dmapf.worker``), and a
-rebuild ends that process: the memory of the parts nobody can touch any
-more goes with it.
+event however often its Control was rebuilt.  So every Control from the
+first rebuild on lives in a child process (``python -m dmapf.worker``;
+``--control-process no`` keeps it in this one), and a rebuild ends that
+process: the memory of the parts nobody can touch any more goes with it.
 
 :class:`ControlProcess` has :class:`~dmapf.grounding.Grounder`'s interface.
 The child runs a real Grounder and answers one request at a time, in order;
@@ -45,12 +44,6 @@ POLL = 0.05
 MAX_WAITING = 256
 #: the spare child, started ahead of the next rebuild
 _SPARE: List["_Child"] = []
-
-
-def wanted(option: str, stream: bool) -> bool:
-    """Whether rebuilt Controls run in a process of their own: ``--control-process``
-    ``yes``/``no``, or ``auto``: for a stream (an online run, or events to come)."""
-    return option == "yes" or (option == "auto" and stream)
 
 
 class _Child:

@@ -210,6 +210,17 @@ def test_run_child_measures_the_child_not_the_parent(tmp_path: Path) -> None:
     assert 0 < out.wall_s < 30
 
 
+def test_run_child_sums_the_tree_of_a_solver_with_a_control_process(tmp_path: Path) -> None:
+    """dmapf runs a rebuilt Control in a child: the peak is the tree's sum, not
+    the largest process (120 + 120 MB at the same time, measured as >= 200 MB)."""
+    hold = "b = bytearray(120 * 1024 * 1024); b[::4096] = b'x' * len(b[::4096]); import time; time.sleep(1.5)"
+    code = (f"import subprocess, sys; p = subprocess.Popen([sys.executable, '-c', {hold!r}]); {hold}; "
+            "p.wait(); sys.exit(10)")
+    out = bench.run_child([sys.executable, "-c", code], 30, str(tmp_path / "o"), str(tmp_path / "e"))
+    assert out.exit_code == 10
+    assert out.rss_kb >= 200 * 1024
+
+
 def test_run_child_kills_at_the_safety_limit(tmp_path: Path) -> None:
     out = bench.run_child([sys.executable, "-c", "import time; time.sleep(20)"], 0.5,
                           str(tmp_path / "o"), str(tmp_path / "e"))

@@ -59,11 +59,6 @@ def test_a_child_process_gives_the_plans_of_one_process(seed: int, monkeypatch: 
     assert [e[:3] for e in child.events] == [e[:3] for e in alone.events]
 
 
-def test_auto_uses_a_child_for_streams_only() -> None:
-    assert worker.wanted("auto", stream=True) and not worker.wanted("auto", stream=False)
-    assert worker.wanted("yes", stream=False) and not worker.wanted("no", stream=True)
-
-
 def test_a_stop_reaches_the_childs_grounding() -> None:
     """gringo cannot be interrupted: the child abandons the part, and the parent
     raises :class:`Stopped` at once and touches that Control no more."""
@@ -85,10 +80,12 @@ def test_an_anytime_solve_in_the_child_returns_its_best_model_at_a_stop() -> Non
     g.ground("{ p(1..60) }. :~ p(X). [-1,X]  #show p/1.", [])
     out = g.solve([], optimize=True)
     assert out.sat and out.proven and len(out.texts) == 60
-    g.ground("{ q(1..400) }. :- #count { X : q(X) } = 200. :~ q(X), q(Y), X < Y, X+Y != 401. [1,X,Y]", [])
+    # the pigeonhole principle: 12 of 13 pigeons placed at once, the proof that 13 cannot be is hard
+    g.ground("pigeon(1..13). hole(1..12). { in(P,H) : hole(H) } <= 1 :- pigeon(P). "
+             ":- in(P,H), in(Q,H), P < Q. placed(P) :- in(P,_). :~ pigeon(P), not placed(P). [1,P]", [])
     threading.Timer(0.3, lambda: setattr(stopper, "flag", True)).start()
     out = g.solve([], optimize=True, anytime=True)
-    assert out.stopped and not out.proven
+    assert out.sat and out.stopped and not out.proven and out.cost[0] <= 1
     g.close()
 
 
@@ -129,8 +126,8 @@ def test_externals_assumptions_and_cores_cross_the_pipe() -> None:
     g.close()
 
 
-def test_the_default_runs_a_streams_rebuilt_control_in_a_child(monkeypatch: pytest.MonkeyPatch) -> None:
-    """``auto`` on an instance with joins: every rebuild in a child, valid plans."""
+def test_the_default_runs_every_rebuilt_control_in_a_child(monkeypatch: pytest.MonkeyPatch) -> None:
+    """By default, on an instance with joins: every rebuild in a child, valid plans."""
     made = children(monkeypatch)
     monkeypatch.setattr(session, "REBUILD_DEAD", -10 ** 6)
     agents = {1: ((0, 0), (4, 4)), 2: ((4, 0), (0, 4))}
