@@ -175,6 +175,8 @@ def exit_if_left_running(code: int) -> None:
 
 
 Leaf = Tuple[Tuple[Any, ...], str]
+#: clasp's seed unless ``--seed`` changes it
+DEFAULT_SEED = "1"
 
 
 def _leaves(conf: clingo.Configuration, path: Tuple[Any, ...] = ()) -> Iterator[Leaf]:
@@ -210,10 +212,11 @@ def settings(ctl: clingo.Control) -> Settings:
             and value is not None and default.get(path) != value}
 
 
-def clingo_options(ctl: clingo.Control) -> Dict[str, str]:
-    """:func:`settings` by dotted name (``solver.rand_freq``), for ``meta/2``."""
-    return {".".join(str(p) for p in path if not isinstance(p, int)): value
-            for path, value in settings(ctl).items()}
+def provenance(changed: Settings) -> Tuple[str, Dict[str, str]]:
+    """The solver's seed and the :func:`settings` ``changed`` by dotted name
+    (``solver.rand_freq``), for ``meta/2``."""
+    dotted = {".".join(str(p) for p in path if not isinstance(p, int)): value for path, value in changed.items()}
+    return dotted.get("solver.seed", DEFAULT_SEED), dotted
 
 
 def apply_settings(ctl: clingo.Control, changed: Settings) -> None:
@@ -269,7 +272,7 @@ class Grounder:
 
     def provenance(self) -> Tuple[str, Dict[str, str]]:
         """The solver's seed and the changed clingo options, for ``meta/2``."""
-        return str(self.ctl.configuration.solver.seed), clingo_options(self.ctl)
+        return provenance(self.settings())
 
     def close(self) -> None:
         """Nothing to end: the Control is freed with this object (a rebuild)."""

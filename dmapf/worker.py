@@ -33,8 +33,7 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 from clingo.symbol import Symbol, parse_term
 
-from .grounding import (Grounder, OutOfMemory, Outcome, Settings, Stopped, Stopper, clingo_options,
-                        settings)
+from .grounding import Grounder, OutOfMemory, Outcome, Settings, Stopped, Stopper, provenance
 
 #: how often the parent checks its stopper while it waits for an answer (s)
 POLL = 0.05
@@ -74,14 +73,9 @@ class _Child:
         return 0
 
     def close(self) -> None:
-        """End the child: its pipe closes and it exits (killed if it does not)."""
-        self.send.close()
+        """End the child: its pipe closes, and it exits (even in an abandoned grounding)."""
+        self.send.close()  # the child exits at once (its exit is not waited for)
         self.recv.close()
-        try:
-            self.proc.wait(2)
-        except subprocess.TimeoutExpired:  # still grounding an abandoned part
-            self.proc.kill()
-            self.proc.wait()
 
 
 def _take_child() -> _Child:
@@ -107,8 +101,9 @@ class ControlProcess:
         self.busy = False
         self._waiting = 0
         self._failure: Optional[Tuple[str, str]] = None
-        self._post(("init", base, retime, list(args), like or {}))
-        self.call("counters")  # a stop is seen by the run (as Grounder's base part)
+        #: the clingo settings the child's Control is given (and so has)
+        self.like: Settings = dict(like or {})
+        self._post(("init", base, retime, list(args), self.like))
 
     # -- the pipe -------------------------------------------------------------
     def _post(self, request: Tuple[Any, ...]) -> None:
@@ -217,12 +212,12 @@ class ControlProcess:
         return {} if self.busy else self.call("statistics")
 
     def settings(self) -> Settings:
-        """The child's clingo settings that differ from the defaults."""
-        return self.call("settings")
+        """The child's clingo settings that differ from the defaults: those it was given."""
+        return dict(self.like)
 
     def provenance(self) -> Tuple[str, Dict[str, str]]:
         """The solver's seed and the changed clingo options, for ``meta/2``."""
-        return self.call("provenance")
+        return provenance(self.like)
 
     def close(self) -> None:
         """End the child process (a rebuild): all its memory goes back to the system."""
@@ -281,12 +276,6 @@ def _serve(g: Grounder, request: Tuple[Any, ...]) -> Any:
         return _wire(g.core(_symbols(args[0]), [parse_term(text) for text in args[1]]))
     if op == "statistics":
         return g.statistics()
-    if op == "settings":
-        return settings(g.ctl)
-    if op == "provenance":
-        return str(g.ctl.configuration.solver.seed), clingo_options(g.ctl)
-    if op == "counters":
-        return None
     raise ValueError(f"unknown request {op!r}")
 
 

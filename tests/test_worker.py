@@ -134,3 +134,14 @@ def test_the_default_runs_every_rebuilt_control_in_a_child(monkeypatch: pytest.M
     extra = "agent(3). start(3,(0,4)). goal(3,(4,0)). join(3,2). agent(4). start(4,(4,4)). goal(4,(0,0)). join(4,3)."
     res, _ = solve_and_validate(grid_text(5, 5, agents, 16, extra=extra), expect="solved")
     assert res.metrics["rebuilds"] == len(made) > 0
+
+
+def test_a_rebuilt_control_in_a_child_keeps_the_clingo_options(monkeypatch: pytest.MonkeyPatch) -> None:
+    """clingo's options reach the child's Control, and ``meta/2`` names them."""
+    made = children(monkeypatch)
+    monkeypatch.setattr(session, "REBUILD_DEAD", -10 ** 6)
+    agents = {1: ((0, 0), (3, 3)), 2: ((3, 0), (0, 3))}
+    extra = "agent(3). start(3,(0,3)). goal(3,(3,0)). join(3,2)."
+    res, _ = solve_and_validate(grid_text(4, 4, agents, 12, extra=extra), args=["--seed=7", "--rand-freq=0.1"])
+    assert made and made[-1].like[("solver", 0, "seed")] == "7"
+    assert res.meta["seed"] == "7" and res.meta['clingo("solver.rand_freq")'] == "0.1"
