@@ -39,20 +39,22 @@ def children(monkeypatch: pytest.MonkeyPatch) -> list:
     return made
 
 
-@pytest.mark.parametrize("seed", range(4))
-def test_a_child_process_gives_the_plans_of_one_process(seed: int, monkeypatch: pytest.MonkeyPatch) -> None:
+@pytest.mark.parametrize("seed,strategy", [(seed, "conflict") for seed in range(4)] + [(0, "retime"), (1, "min-change")])
+def test_a_child_process_gives_the_plans_of_one_process(seed: int, strategy: str,
+                                                        monkeypatch: pytest.MonkeyPatch) -> None:
     """Rebuilt before every batch and every event, the run in child processes
-    gives exactly the plans, statuses and event results of the run in one."""
+    gives exactly the plans, statuses and event results of the run in one
+    (the retime tier's clingo-dl theory included)."""
     text, on_goal = random_stream(seed)
     monkeypatch.setattr(session, "REBUILD_DEAD_WEIGHT", -1)
     monkeypatch.setattr(session, "REBUILD_DEAD", -10 ** 6)
     made = children(monkeypatch)
     try:
-        alone, _ = solve_and_validate(text, on_goal=on_goal, batch=1, control_process="no")
+        alone, _ = solve_and_validate(text, on_goal=on_goal, batch=1, strategy=strategy, control_process="no")
     except Exception as err:  # pragma: no cover - an invalid random instance
         pytest.skip(f"instance refused: {err}")
     assert not made
-    child, _ = solve_and_validate(text, on_goal=on_goal, batch=1, control_process="yes")
+    child, _ = solve_and_validate(text, on_goal=on_goal, batch=1, strategy=strategy, control_process="yes")
     assert len(made) == child.metrics["rebuilds"] > 0
     assert plans(child) == plans(alone)
     assert child.status == alone.status
