@@ -22,13 +22,16 @@ it; what still grows are the new slots' own symbols).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Dict, Iterable, List, Optional, Set, Tuple
+from typing import TYPE_CHECKING, Dict, Iterable, List, Optional, Set, Tuple, Union
 
 from clingo.symbol import Function, Number, Symbol, SymbolType, parse_term
 
 from . import chains
 from .grounding import Grounder, Outcome
 from .state import Bound, Cells, State, Window, stays
+
+if TYPE_CHECKING:  # a rebuilt Control in a child process (dmapf.worker imports no part of this)
+    from .worker import ControlProcess
 
 Agent = Symbol
 
@@ -52,7 +55,8 @@ def ext(name: str, *args: int) -> Symbol:
 class Parts:
     """The slots and plan versions grounded in one :class:`Grounder`."""
 
-    def __init__(self, grounder: Grounder, state: State, vanish: bool, epoch: int = 0) -> None:
+    def __init__(self, grounder: Union[Grounder, "ControlProcess"], state: State, vanish: bool,
+                 epoch: int = 0) -> None:
         self.g = grounder
         #: time 0 of the Control (see the module docstring)
         self.epoch = epoch

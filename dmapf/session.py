@@ -12,7 +12,7 @@ are in :mod:`dmapf.control`.
 from __future__ import annotations
 
 import ctypes
-from typing import Any, Dict, Iterable, List, Optional, Sequence, Set, Tuple
+from typing import Any, Dict, Iterable, List, Optional, Sequence, Set, Tuple, Union
 
 import clingo
 from clingo.symbol import Symbol
@@ -90,7 +90,7 @@ class Session:
         of its own unless ``--control-process no`` (:mod:`dmapf.worker`)."""
         retime = self.opts.strategy == "retime"
         base = graph_facts(self.inst)
-        grounder: Any
+        grounder: Union[Grounder, worker.ControlProcess]
         if rebuilt and self.opts.control_process == "yes":
             grounder = worker.ControlProcess(base, self.stopper, retime=retime, args=self.args, like=self.settings)
         else:

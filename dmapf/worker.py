@@ -61,17 +61,6 @@ class _Child:
         self.send = Connection(to_child_w, readable=False)
         self.recv = Connection(from_child_r, writable=False)
 
-    def peak_kb(self) -> int:
-        """The child's peak resident set so far (``VmHWM``), 0 if unknown."""
-        try:
-            with open(f"/proc/{self.proc.pid}/status") as status:
-                for line in status:
-                    if line.startswith("VmHWM:"):
-                        return int(line.split()[1])
-        except OSError:
-            pass
-        return 0
-
     def close(self) -> None:
         """End the child: its pipe closes, and it exits (even in an abandoned grounding)."""
         self.send.close()  # the child exits at once (its exit is not waited for)
@@ -87,9 +76,6 @@ def _take_child() -> _Child:
 
 class ControlProcess:
     """:class:`~dmapf.grounding.Grounder`'s interface, served by a child process."""
-
-    #: the highest peak resident set of the children so far (KB)
-    peak_child_kb = 0
 
     def __init__(self, base: str, stopper: Stopper, retime: bool = False, args: Sequence[str] = (),
                  like: Optional[Settings] = None) -> None:
@@ -221,7 +207,6 @@ class ControlProcess:
 
     def close(self) -> None:
         """End the child process (a rebuild): all its memory goes back to the system."""
-        ControlProcess.peak_child_kb = max(ControlProcess.peak_child_kb, self.child.peak_kb())
         if not self.busy:
             self.child.close()
 
