@@ -15,16 +15,19 @@ before the next call that returns something), so the two processes work in
 parallel.  Symbols cross the pipe as text, and models come back as the text
 of their atoms (:class:`~dmapf.grounding.Outcome` ``texts``): the parent
 never interns the child's atoms.  A stop (time limit, signal) seen by the
-parent while it waits is passed on with ``SIGUSR1``; the child's own
-:class:`~dmapf.grounding.Stopper` then ends its solve call (an anytime call
+parent while it waits is passed on as one byte on a third pipe; the child's
+:class:`_PipeStopper` sees it and ends its solve call (an anytime call
 returns its best model) or abandons its grounding, as in one process.  The
-child ignores ``SIGINT``/``SIGTERM`` (the parent decides) and exits when its
-pipe closes.  A spare child is started ahead of need, so that a rebuild does
+child runs in a session of its own, so the signals of a terminal or a
+process group reach only the parent, which decides; if the parent dies, the
+stop pipe's end of file stops the child's call and the request pipe's ends
+its loop.  A spare child is started ahead of need, so that a rebuild does
 not wait for Python and clingo to load.
 """
 from __future__ import annotations
 
 import os
+import select
 import signal
 import subprocess
 import sys
@@ -51,20 +54,30 @@ class _Child:
     def __init__(self) -> None:
         to_child_r, to_child_w = os.pipe()
         from_child_r, from_child_w = os.pipe()
+        stop_r, self.stop_w = os.pipe()
         # the child imports this package as the parent does (PYTHONPATH, a checkout, clingo main.lp)
         root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
         env = dict(os.environ, PYTHONPATH=os.pathsep.join([root] + sys.path))
-        self.proc = subprocess.Popen([sys.executable, "-m", "dmapf.worker", str(to_child_r), str(from_child_w)],
-                                     pass_fds=(to_child_r, from_child_w), env=env, stdin=subprocess.DEVNULL)
-        os.close(to_child_r)
-        os.close(from_child_w)
+        fds = (to_child_r, from_child_w, stop_r)
+        self.proc = subprocess.Popen([sys.executable, "-m", "dmapf.worker", *map(str, fds)], pass_fds=fds,
+                                     env=env, stdin=subprocess.DEVNULL, start_new_session=True)
+        for fd in fds:
+            os.close(fd)
         self.send = Connection(to_child_w, readable=False)
         self.recv = Connection(from_child_r, writable=False)
+
+    def stop(self) -> None:
+        """Tell the child to stop its current call (and every later one)."""
+        try:
+            os.write(self.stop_w, b"!")
+        except OSError:  # the child is gone: its answer says so
+            pass
 
     def close(self) -> None:
         """End the child: its pipe closes, and it exits (even in an abandoned grounding)."""
         self.send.close()  # the child exits at once (its exit is not waited for)
         self.recv.close()
+        os.close(self.stop_w)
 
 
 def _take_child() -> _Child:
@@ -123,7 +136,7 @@ class ControlProcess:
             if self.child.proc.poll() is not None:
                 self._lost()
             if not told and self.stopper.requested():
-                self.child.proc.send_signal(signal.SIGUSR1)
+                self.child.stop()
                 told = True
         try:
             kind, value, counters = self.child.recv.recv()
@@ -264,12 +277,22 @@ def _serve(g: Grounder, request: Tuple[Any, ...]) -> Any:
     raise ValueError(f"unknown request {op!r}")
 
 
-def serve(requests: Connection, answers: Connection) -> None:
+class _PipeStopper(Stopper):
+    """The child's stopper: stopped once the parent writes to (or closes) the stop pipe."""
+
+    def __init__(self, fd: int) -> None:
+        super().__init__()
+        self.fd = fd
+
+    def requested(self) -> bool:
+        """Whether the parent asked for a stop (or died); checked every 50 ms in a call."""
+        if not self.flag and select.select([self.fd], [], [], 0)[0]:
+            self.flag = True
+        return self.flag
+
+
+def serve(requests: Connection, answers: Connection, stopper: Stopper) -> None:
     """The child's loop: make the Grounder, then answer every request in order."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_IGN)
-    stopper = Stopper()
-    signal.signal(signal.SIGUSR1, lambda *_: setattr(stopper, "flag", True))
     g: Optional[Grounder] = None
     while True:
         try:
@@ -299,9 +322,11 @@ def serve(requests: Connection, answers: Connection) -> None:
 
 
 def main() -> None:
-    """``python -m dmapf.worker IN OUT``: serve requests on the pipe's file descriptors."""
+    """``python -m dmapf.worker IN OUT STOP``: serve requests on the pipes' file descriptors."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # sent to this process alone: the parent decides
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
     requests, answers = Connection(int(sys.argv[1]), writable=False), Connection(int(sys.argv[2]), readable=False)
-    serve(requests, answers)
+    serve(requests, answers, _PipeStopper(int(sys.argv[3])))
     sys.stdout.flush()
     os._exit(0)  # an abandoned grounding may still run: freeing its Control would crash
 

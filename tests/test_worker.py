@@ -147,3 +147,44 @@ def test_a_rebuilt_control_in_a_child_keeps_the_clingo_options(monkeypatch: pyte
     res, _ = solve_and_validate(grid_text(4, 4, agents, 12, extra=extra), args=["--seed=7", "--rand-freq=0.1"])
     assert made and made[-1].like[("solver", 0, "seed")] == "7"
     assert res.meta["seed"] == "7" and res.meta['clingo("solver.rand_freq")'] == "0.1"
+
+
+PARENT = """
+import sys, time
+from dmapf import worker
+from dmapf.grounding import Stopper, graph_facts
+from dmapf.instance import load_text
+g = worker.ControlProcess(graph_facts(load_text(sys.argv[1])), Stopper())
+# the pigeonhole principle, 14 into 13: no model, and a long proof
+g.ground("p(1..14). h(1..13). 1 { in(P,H) : h(H) } 1 :- p(P). :- in(P,H), in(Q,H), P < Q.", [])
+print(g.child.proc.pid, worker._SPARE[0].proc.pid, flush=True)
+g.solve([], optimize=False)
+"""
+
+
+def test_the_children_end_with_their_parent(tmp_path) -> None:
+    """A parent killed outright (SIGKILL, no cleanup) leaves no child behind,
+    not even one in the middle of a long solve call."""
+    import subprocess
+    import sys
+    import time
+    text = "grid(2,1). makespan(1). agent(1). start(1,(0,0)). goal(1,(1,0))."
+    parent = subprocess.Popen([sys.executable, "-c", PARENT, text], stdout=subprocess.PIPE, text=True)
+    pids = [int(p) for p in parent.stdout.readline().split()]
+    time.sleep(0.5)  # the solve call is running
+    assert all(os.path.exists(f"/proc/{p}") for p in pids)
+    parent.kill()
+    parent.wait()
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline and any(_alive(p) for p in pids):
+        time.sleep(0.05)
+    assert not any(_alive(p) for p in pids)
+
+
+def _alive(pid: int) -> bool:
+    """Whether a process runs (a zombie, reparented and not yet reaped, does not)."""
+    try:
+        with open(f"/proc/{pid}/stat") as stat:
+            return stat.read().split(")")[-1].split()[0] != "Z"
+    except OSError:
+        return False
