@@ -207,8 +207,15 @@ class ControlProcess:
         return _outcome(self.call("core", _texts(assumptions), [str(sym) for sym in assumed]))
 
     def statistics(self) -> Dict[str, Any]:
-        """clasp's statistics of the child's Control (see :meth:`Grounder.statistics`)."""
-        return {} if self.busy else self.call("statistics")
+        """clasp's statistics of the child's Control (see :meth:`Grounder.statistics`);
+        none if a stop left it grounding (its answers to the requests before
+        this one may only now say so)."""
+        if not self.busy:
+            try:
+                return self.call("statistics")
+            except Stopped:
+                pass
+        return {}
 
     def settings(self) -> Settings:
         """The child's clingo settings that differ from the defaults: those it was given."""

@@ -9,6 +9,7 @@ from __future__ import annotations
 import os
 import signal
 import threading
+import time
 
 import pytest
 from clingo.symbol import Function, Number
@@ -73,6 +74,21 @@ def test_a_stop_reaches_the_childs_grounding() -> None:
     assert g.abandoned
     with pytest.raises(Stopped):
         g.ground("a.", [])
+    assert g.statistics() == {}
+    g.child.proc.kill()
+
+
+def test_statistics_after_a_stop_in_a_grounding_the_parent_has_not_heard_of(monkeypatch) -> None:
+    """A stop that abandons a grounding whose answer is still unread: the
+    summary's statistics are empty, not a crash (seen at a KRR-SU time limit)."""
+    stopper = Stopper()
+    g = worker.ControlProcess(GRID, stopper)
+    g.ground("big(X,Y) :- X = 1..2000, Y = 1..1000.", [])
+    time.sleep(0.3)  # the child is grounding
+    g.child.stop()
+    stopper.flag = True
+    assert g.statistics() == {}
+    assert g.abandoned
     g.child.proc.kill()
 
 
