@@ -91,7 +91,7 @@ class Session:
         retime = self.opts.strategy == "retime"
         base = graph_facts(self.inst)
         grounder: Union[Grounder, worker.ControlProcess]
-        if rebuilt and self.opts.control_process == "yes":
+        if rebuilt and self.opts.control_process == "yes" and worker.available():
             grounder = worker.ControlProcess(base, self.stopper, retime=retime, args=self.args, like=self.settings)
         else:
             grounder = Grounder(base, self.stopper, retime=retime, args=self.args, ctl=self._ctl,

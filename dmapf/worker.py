@@ -48,6 +48,13 @@ MAX_WAITING = 256
 _SPARE: List["_Child"] = []
 
 
+def available() -> bool:
+    """Whether a child can be started: this process runs a Python interpreter
+    (not, say, a clingo binary with Python embedded, whose ``sys.executable``
+    is clingo itself or empty); if not, a rebuilt Control stays in this process."""
+    return os.path.basename(sys.executable or "").lower().startswith("python")
+
+
 class _Child:
     """A started ``python -m dmapf.worker`` and the two ends of its pipe."""
 

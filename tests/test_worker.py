@@ -62,6 +62,16 @@ def test_a_child_process_gives_the_plans_of_one_process(seed: int, strategy: str
     assert [e[:3] for e in child.events] == [e[:3] for e in alone.events]
 
 
+def test_a_child_needs_a_python_interpreter(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Embedded in a clingo binary, ``sys.executable`` is no Python: one process then."""
+    import sys
+    assert worker.available()
+    monkeypatch.setattr(sys, "executable", "/usr/bin/clingo")
+    assert not worker.available()
+    monkeypatch.setattr(sys, "executable", "")
+    assert not worker.available()
+
+
 def test_a_stop_reaches_the_childs_grounding() -> None:
     """gringo cannot be interrupted: the child abandons the part, and the parent
     raises :class:`Stopped` at once and touches that Control no more."""
