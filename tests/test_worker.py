@@ -214,3 +214,52 @@ def _alive(pid: int) -> bool:
             return stat.read().split(")")[-1].split()[0] != "Z"
     except OSError:
         return False
+
+
+def stream_text(joins: int = 40, seed: int = 3) -> str:
+    """A 10x10 grid, two agents, then one joiner every two steps (it rebuilds three times)."""
+    import random
+    rng = random.Random(seed)
+    cells = [(x, y) for x in range(10) for y in range(10)]
+    extra = []
+    for k in range(3, 3 + joins):
+        s, g = rng.sample(cells, 2)
+        extra.append(f"agent({k}). start({k},({s[0]},{s[1]})). goal({k},({g[0]},{g[1]})). join({k},{2 * (k - 2)}).")
+    return grid_text(10, 10, {1: ((0, 0), (9, 9)), 2: ((9, 0), (0, 9))}, 30, extra=" ".join(extra))
+
+
+@pytest.mark.parametrize("group", [False, True])
+def test_a_signal_to_an_online_run_with_children_stops_it_and_them(group: bool, tmp_path) -> None:
+    """Online, after rebuilds (children running, a spare waiting): SIGTERM to the
+    parent, or SIGINT to its whole process group as a terminal's Ctrl-C, stops
+    the run with exit 1 and a valid result, and no child outlives it."""
+    import subprocess
+    from conftest import BIN, ROOT
+    from dmapf.bench import _descendants
+    from dmapf.instance import load
+    from dmapf.result import read
+    from dmapf.validate import validate
+    inst = tmp_path / "stream.lp"
+    inst.write_text(stream_text())
+    out = tmp_path / "r.lp"
+    proc = subprocess.Popen([str(BIN / "dmapf"), str(inst), "--online", "--on-goal", "vanish", "--horizon",
+                             "relative", "--out", str(out), "--trace"], cwd=ROOT, stdin=subprocess.PIPE,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    while proc.stdout.readline().strip() != "---":  # the instance is answered: dmapf now reads batches
+        pass
+    children = _descendants(proc.pid)
+    assert children, "no Control process after the rebuilds"
+    if group:
+        os.killpg(proc.pid, signal.SIGINT)
+    else:
+        proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=20)
+    assert proc.returncode == 1 and "Traceback" not in err, err[-2000:]
+    assert "rebuilt the Control" in err
+    res = read(str(out))
+    assert res.status == "interrupted"
+    assert validate(load([str(inst)]), res, on_goal="vanish", horizon="relative") == []
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline and any(_alive(p) for p in children):
+        time.sleep(0.05)
+    assert not any(_alive(p) for p in children)
