@@ -22,12 +22,21 @@ from typing import Any, Dict, List, Sequence, TextIO
 
 import clingo
 
-from . import __version__, allocator
+from . import __version__, allocator, worker
 from .result import Result
 from .report import summary, table
 
 #: clingo's words for the status of the result contract
 RESULT = {"solved": "SATISFIABLE", "unsolved": "UNSATISFIABLE", "interrupted": "UNKNOWN"}
+
+
+def memory() -> str:
+    """The peak resident sets for ``--stats``: this process, and the largest
+    child process that served a rebuilt Control (:mod:`dmapf.worker`)."""
+    import resource
+    own = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss // 1024  # KB on Linux
+    child = worker.peak_kb() // 1024
+    return f"{own} MB peak" + (f" (and {child} MB in the largest Control process)" if child else "")
 
 
 def _seconds(ms: Any) -> float:
@@ -79,7 +88,7 @@ class Printer:
                   f"Time         : {_seconds(m.get('time_ms')):.3f}s (Grounding: {_seconds(m.get('ground_ms')):.3f}s"
                   f" Solving: {_seconds(m.get('solve_ms')):.3f}s)"]
         if self.stats and stats:
-            lines += [f"Heap         : {allocator.in_use()}"] + stats_lines(stats)
+            lines += [f"Heap         : {allocator.in_use()}", f"Memory       : {memory()}"] + stats_lines(stats)
         return lines
 
     def document(self, res: Result, files: Sequence[str], stats: Dict[str, Any], word: str) -> Dict[str, Any]:

@@ -46,6 +46,9 @@ POLL = 0.05
 MAX_WAITING = 256
 #: the spare child, started ahead of the next rebuild
 _SPARE: List["_Child"] = []
+#: the children serving a Control now, and the highest peak RSS (KB) of those ended
+_SERVING: List["_Child"] = []
+_ENDED_PEAK = [0]
 
 
 def available() -> bool:
@@ -80,6 +83,14 @@ class _Child:
         except OSError:  # the child is gone: its answer says so
             pass
 
+    def peak_kb(self) -> int:
+        """The child's peak resident set so far (``VmHWM``, KB), 0 where unknown."""
+        try:
+            with open(f"/proc/{self.proc.pid}/status") as status:
+                return next((int(line.split()[1]) for line in status if line.startswith("VmHWM:")), 0)
+        except (OSError, ValueError):
+            return 0
+
     def close(self) -> None:
         """End the child: its pipe closes, and it exits (even in an abandoned grounding)."""
         self.send.close()  # the child exits at once (its exit is not waited for)
@@ -91,7 +102,14 @@ def _take_child() -> _Child:
     """The spare child if there is one, else a new one; a new spare is started."""
     child = _SPARE.pop() if _SPARE and _SPARE[0].proc.poll() is None else _Child()
     _SPARE[:] = [_Child()]
+    _SERVING.append(child)
     return child
+
+
+def peak_kb() -> int:
+    """The highest peak resident set (KB) of any child that served a Control
+    in this run (``--stats``); 0 if none did."""
+    return max([_ENDED_PEAK[0]] + [child.peak_kb() for child in _SERVING])
 
 
 class ControlProcess:
@@ -234,6 +252,9 @@ class ControlProcess:
 
     def close(self) -> None:
         """End the child process (a rebuild): all its memory goes back to the system."""
+        _ENDED_PEAK[0] = max(_ENDED_PEAK[0], self.child.peak_kb())
+        if self.child in _SERVING:
+            _SERVING.remove(self.child)
         if not self.busy:
             self.child.close()
 

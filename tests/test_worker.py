@@ -263,3 +263,23 @@ def test_a_signal_to_an_online_run_with_children_stops_it_and_them(group: bool, 
     while time.monotonic() < deadline and any(_alive(p) for p in children):
         time.sleep(0.05)
     assert not any(_alive(p) for p in children)
+
+
+def test_stats_print_the_memory_of_the_control_processes(tmp_path) -> None:
+    """``--stats``: this process's peak and the largest Control process's."""
+    import re
+    import subprocess
+    from conftest import BIN, ROOT
+    inst = tmp_path / "stream.lp"
+    inst.write_text(stream_text())
+    out = tmp_path / "r.lp"
+    args = [str(BIN / "dmapf"), str(inst), "--on-goal", "vanish", "--horizon", "relative", "-q", "--stats",
+            "--out", str(out)]
+    proc = subprocess.run(args, cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert re.search(r"Memory       : \d+ MB peak \(and \d+ MB in the largest Control process\)", proc.stdout)
+    alone = subprocess.run(args + ["--control-process", "no"], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert re.search(r"Memory       : \d+ MB peak\n", alone.stdout)
+    from dmapf.instance import load
+    from dmapf.result import read
+    from dmapf.validate import validate
+    assert validate(load([str(inst)]), read(str(out)), on_goal="vanish", horizon="relative") == []
