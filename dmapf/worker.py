@@ -59,11 +59,9 @@ def available() -> bool:
 
 
 class _Child:
-    """A started ``python -m dmapf.worker``, the ends of its pipes, and the
-    request that makes its Grounder (sent at once: a spare grounds the graph
-    while it waits)."""
+    """A started ``python -m dmapf.worker`` and the two ends of its pipe."""
 
-    def __init__(self, init: Tuple[Any, ...]) -> None:
+    def __init__(self) -> None:
         to_child_r, to_child_w = os.pipe()
         from_child_r, from_child_w = os.pipe()
         stop_r, self.stop_w = os.pipe()
@@ -77,8 +75,6 @@ class _Child:
             os.close(fd)
         self.send = Connection(to_child_w, readable=False)
         self.recv = Connection(from_child_r, writable=False)
-        self.init = init
-        self.send.send(init)
 
     def stop(self) -> None:
         """Tell the child to stop its current call (and every later one)."""
@@ -102,16 +98,10 @@ class _Child:
         os.close(self.stop_w)
 
 
-def _take_child(init: Tuple[Any, ...]) -> _Child:
-    """The spare child if it was made by the same ``init`` request, else a
-    new one; a new spare is started with ``init`` (a run's graph, clingo
-    options and tier do not change, so the next rebuild can use it)."""
-    spare = _SPARE.pop() if _SPARE else None
-    if spare is not None and (spare.proc.poll() is not None or spare.init != init):
-        spare.close()
-        spare = None
-    child = spare or _Child(init)
-    _SPARE[:] = [_Child(init)]
+def _take_child() -> _Child:
+    """The spare child if there is one, else a new one; a new spare is started."""
+    child = _SPARE.pop() if _SPARE and _SPARE[0].proc.poll() is None else _Child()
+    _SPARE[:] = [_Child()]
     _SERVING.append(child)
     return child
 
@@ -128,15 +118,16 @@ class ControlProcess:
     def __init__(self, base: str, stopper: Stopper, retime: bool = False, args: Sequence[str] = (),
                  like: Optional[Settings] = None) -> None:
         self.stopper = stopper
-        #: the clingo settings the child's Control is given (and so has)
-        self.like: Settings = dict(like or {})
-        self.child = _take_child(("init", base, retime, list(args), self.like))
+        self.child = _take_child()
         self.externals: Dict[Symbol, bool] = {}
         self.nparts = 0
         self.ground_ms = self.solve_ms = self.solve_calls = 0
         self.busy = False
-        self._waiting = 1  # the answer to the child's init request
+        self._waiting = 0
         self._failure: Optional[Tuple[str, str]] = None
+        #: the clingo settings the child's Control is given (and so has)
+        self.like: Settings = dict(like or {})
+        self._post(("init", base, retime, list(args), self.like))
 
     # -- the pipe -------------------------------------------------------------
     def _post(self, request: Tuple[Any, ...]) -> None:
