@@ -90,10 +90,14 @@ class Session:
         of its own unless ``--control-process no`` (:mod:`dmapf.worker`)."""
         retime = self.opts.strategy == "retime"
         base = graph_facts(self.inst)
-        grounder: Union[Grounder, worker.ControlProcess]
+        grounder: Optional[Union[Grounder, worker.ControlProcess]] = None
         if rebuilt and self.opts.control_process == "yes" and worker.available():
-            grounder = worker.ControlProcess(base, self.stopper, retime=retime, args=self.args, like=self.settings)
-        else:
+            try:
+                grounder = worker.ControlProcess(base, self.stopper, retime=retime, args=self.args,
+                                                 like=self.settings)
+            except OSError as err:  # no process to be had (a process limit, no file descriptors)
+                self.log.add("rebuild", epoch, f"t={epoch}: no process for the Control ({err}): it stays in this one")
+        if grounder is None:
             grounder = Grounder(base, self.stopper, retime=retime, args=self.args, ctl=self._ctl,
                                 like=self.settings)
         self._ctl = None  # a rebuild makes a new Control with the same clingo settings

@@ -283,3 +283,22 @@ def test_stats_print_the_memory_of_the_control_processes(tmp_path) -> None:
     from dmapf.result import read
     from dmapf.validate import validate
     assert validate(load([str(inst)]), read(str(out)), on_goal="vanish", horizon="relative") == []
+
+
+def test_no_process_to_be_had_keeps_the_control_in_this_one(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A process limit (fork fails): the rebuilt Control stays in this process, and the run goes on."""
+    import subprocess
+
+    def refuse(*args, **kwargs):
+        raise BlockingIOError(11, "Resource temporarily unavailable")
+
+    monkeypatch.setattr(subprocess, "Popen", refuse)
+    monkeypatch.setattr(worker, "_SPARE", [])
+    monkeypatch.setattr(session, "REBUILD_DEAD", -10 ** 6)
+    agents = {1: ((0, 0), (4, 4)), 2: ((4, 0), (0, 4))}
+    extra = "agent(3). start(3,(0,4)). goal(3,(4,0)). join(3,2)."
+    from dmapf.report import EventLog
+    events = EventLog(None)
+    res, _ = solve_and_validate(grid_text(5, 5, agents, 16, extra=extra), expect="solved", log=events)
+    assert res.metrics["rebuilds"] > 0
+    assert any("no process for the Control" in step.text for step in events.steps)
