@@ -52,10 +52,11 @@ _ENDED_PEAK = [0]
 
 
 def available() -> bool:
-    """Whether a child can be started: this process runs a Python interpreter
-    (not, say, a clingo binary with Python embedded, whose ``sys.executable``
-    is clingo itself or empty); if not, a rebuilt Control stays in this process."""
-    return os.path.basename(sys.executable or "").lower().startswith("python")
+    """Whether a child can be started: on a POSIX system (the pipes are passed
+    as file descriptors), from a Python interpreter (not, say, a clingo binary
+    with Python embedded, whose ``sys.executable`` is clingo itself or empty);
+    if not, a rebuilt Control stays in this process."""
+    return os.name == "posix" and os.path.basename(sys.executable or "").lower().startswith("python")
 
 
 class _Child:

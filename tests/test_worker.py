@@ -70,6 +70,9 @@ def test_a_child_needs_a_python_interpreter(monkeypatch: pytest.MonkeyPatch) -> 
     assert not worker.available()
     monkeypatch.setattr(sys, "executable", "")
     assert not worker.available()
+    monkeypatch.setattr(sys, "executable", "/usr/bin/python3")
+    monkeypatch.setattr(os, "name", "nt")
+    assert not worker.available()
 
 
 def test_a_stop_reaches_the_childs_grounding() -> None:
