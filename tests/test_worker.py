@@ -305,3 +305,29 @@ def test_no_process_to_be_had_keeps_the_control_in_this_one(monkeypatch: pytest.
     res, _ = solve_and_validate(grid_text(5, 5, agents, 16, extra=extra), expect="solved", log=events)
     assert res.metrics["rebuilds"] > 0
     assert any("no process for the Control" in step.text for step in events.steps)
+
+
+def test_a_child_killed_mid_event_stops_the_run_like_out_of_memory(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The kernel kills a rebuilt Control's process in the middle of an event:
+    the event is undone, the result is the valid partial form of a stop, and
+    the code is clasp's 33 (as for clingo's own allocation failure)."""
+    from dmapf import app
+    from dmapf.options import Options
+    from dmapf.validate import validate
+    monkeypatch.setattr(session, "REBUILD_DEAD", -10 ** 6)
+    real = worker.ControlProcess.solve
+    calls = {"n": 0}
+
+    def killing(self, *args, **kwargs):
+        calls["n"] += 1
+        if calls["n"] == 3:
+            os.kill(self.child.proc.pid, signal.SIGKILL)
+            self.child.proc.wait()
+        return real(self, *args, **kwargs)
+
+    monkeypatch.setattr(worker.ControlProcess, "solve", killing)
+    text = stream_text(joins=12)
+    res, code = app.solve_text(text, Options(on_goal="vanish", horizon="relative"))
+    assert calls["n"] >= 3
+    assert code == 33 and res.status == "interrupted"
+    assert validate(load_text(text), res, on_goal="vanish", horizon="relative") == []
