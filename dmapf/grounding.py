@@ -241,7 +241,42 @@ def add_up(total: Dict[str, Any], part: Dict[str, Any]) -> Dict[str, Any]:
     return out
 
 
-class Grounder:
+class Externals:
+    """The truth value of every external a Control's parts declared, as this
+    process assigned it; a subclass passes each change on to its Control
+    (:class:`Grounder` directly, :class:`dmapf.worker.ControlProcess` over a pipe)."""
+
+    def __init__(self) -> None:
+        self.externals: Dict[Symbol, bool] = {}
+
+    def declare(self, sym: Symbol) -> None:
+        """Record an external that a grounded part declared (false until assigned)."""
+        self.externals[sym] = False
+        self._declared(sym)
+
+    def set(self, sym: Symbol, value: bool) -> None:
+        """Assign an external, only if its value changes."""
+        if self.externals.get(sym, False) != value:
+            self._assign(sym, value)
+            self.externals[sym] = value
+
+    def release(self, sym: Symbol) -> None:
+        """Release an external for good (it becomes false)."""
+        if sym in self.externals:
+            self._release(sym)
+            del self.externals[sym]
+
+    def _declared(self, sym: Symbol) -> None:
+        """Tell the Control of a declared external (nothing to tell by default)."""
+
+    def _assign(self, sym: Symbol, value: bool) -> None:
+        raise NotImplementedError
+
+    def _release(self, sym: Symbol) -> None:
+        raise NotImplementedError
+
+
+class Grounder(Externals):
     """One Control with the encodings and the graph grounded (``base``)."""
 
     def __init__(self, base: str, stopper: Stopper, retime: bool = False,
@@ -258,7 +293,7 @@ class Grounder:
             self.ctl.load(path)
         self.theory = load_dl_theory(self.ctl) if retime else None
         self.nparts = 0
-        self.externals: Dict[Symbol, bool] = {}
+        Externals.__init__(self)
         #: a grounding a stop left running (gringo cannot be interrupted): the Control is not touched again
         self.busy: Optional[threading.Thread] = None
         self.ground_ms = 0
@@ -348,16 +383,9 @@ class Grounder:
         if self.abandoned:
             raise Stopped()
 
-    def declare(self, sym: Symbol) -> None:
-        """Record an external that a grounded part declared (false until assigned)."""
-        self.externals[sym] = False
-
-    def set(self, sym: Symbol, value: bool) -> None:
-        """Assign an external, only if its value changes."""
-        if self.externals.get(sym, False) != value:
-            self._usable()
-            self.ctl.assign_external(sym, value)
-            self.externals[sym] = value
+    def _assign(self, sym: Symbol, value: bool) -> None:
+        self._usable()
+        self.ctl.assign_external(sym, value)
 
     def free(self, sym: Symbol) -> None:
         """Make an external free, so that solve assumptions can decide it.
@@ -370,12 +398,9 @@ class Grounder:
         self._usable()
         self.ctl.assign_external(sym, None)
 
-    def release(self, sym: Symbol) -> None:
-        """Release an external for good (it becomes false)."""
-        if sym in self.externals:
-            self._usable()
-            self.ctl.release_external(sym)
-            del self.externals[sym]
+    def _release(self, sym: Symbol) -> None:
+        self._usable()
+        self.ctl.release_external(sym)
 
     def solve(self, assumptions: Sequence[Tuple[Symbol, bool]], optimize: bool,
               budget: Optional[int] = None, core: bool = False, anytime: bool = False) -> Outcome:

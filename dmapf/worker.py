@@ -36,7 +36,7 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 from clingo.symbol import Symbol, parse_term
 
-from .grounding import Grounder, OutOfMemory, Outcome, Settings, Stopped, Stopper, provenance
+from .grounding import Externals, Grounder, OutOfMemory, Outcome, Settings, Stopped, Stopper, provenance
 
 #: how often the parent checks its stopper while it waits for an answer (s)
 POLL = 0.05
@@ -113,14 +113,14 @@ def peak_kb() -> int:
     return max([_ENDED_PEAK[0]] + [child.peak_kb() for child in _SERVING])
 
 
-class ControlProcess:
+class ControlProcess(Externals):
     """:class:`~dmapf.grounding.Grounder`'s interface, served by a child process."""
 
     def __init__(self, base: str, stopper: Stopper, retime: bool = False, args: Sequence[str] = (),
                  like: Optional[Settings] = None) -> None:
         self.stopper = stopper
         self.child = _take_child()
-        self.externals: Dict[Symbol, bool] = {}
+        Externals.__init__(self)
         self.nparts = 0
         self.ground_ms = self.solve_ms = self.solve_calls = 0
         self.busy = False
@@ -200,26 +200,18 @@ class ControlProcess:
         self.nparts += 1
         return number
 
-    def declare(self, sym: Symbol) -> None:
-        """Record an external that a grounded part declared (false until assigned)."""
-        self.externals[sym] = False
+    def _declared(self, sym: Symbol) -> None:
         self._post(("declare", str(sym)))
 
-    def set(self, sym: Symbol, value: bool) -> None:
-        """Assign an external, only if its value changes."""
-        if self.externals.get(sym, False) != value:
-            self._post(("set", str(sym), value))
-            self.externals[sym] = value
+    def _assign(self, sym: Symbol, value: bool) -> None:
+        self._post(("set", str(sym), value))
 
     def free(self, sym: Symbol) -> None:
         """Make an external free (see :meth:`Grounder.free`)."""
         self._post(("free", str(sym)))
 
-    def release(self, sym: Symbol) -> None:
-        """Release an external for good (it becomes false)."""
-        if sym in self.externals:
-            self._post(("release", str(sym)))
-            del self.externals[sym]
+    def _release(self, sym: Symbol) -> None:
+        self._post(("release", str(sym)))
 
     def solve(self, assumptions: Sequence[Tuple[Symbol, bool]], optimize: bool,
               budget: Optional[int] = None, core: bool = False, anytime: bool = False) -> Outcome:
