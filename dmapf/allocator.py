@@ -117,6 +117,17 @@ def in_use() -> str:
     return "system"
 
 
+def status_kb(pid: int, field: str) -> int:
+    """A memory figure of a process from ``/proc/PID/status`` (``VmRSS``,
+    ``VmHWM``, ...; KB), 0 where the process or the field is gone (the
+    benchmarks' summed RSS, ``--stats``' Control processes)."""
+    try:
+        with open(f"/proc/{pid}/status") as status:
+            return next((int(line.split()[1]) for line in status if line.startswith(field + ":")), 0)
+    except (OSError, ValueError):
+        return 0
+
+
 def chosen() -> str:
     """The heap allocator a ``dmapf`` started from this process runs with
     (the benchmarks' provenance): the library :func:`preload` would choose,

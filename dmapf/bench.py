@@ -310,22 +310,10 @@ def _descendants(pid: int) -> List[int]:
     return found
 
 
-def _rss_kb(pid: int) -> int:
-    """A process's resident set now (KB), 0 if it is gone."""
-    try:
-        with open(f"/proc/{pid}/status") as handle:
-            for line in handle:
-                if line.startswith("VmRSS:"):
-                    return int(line.split()[1])
-    except (OSError, ValueError):
-        pass
-    return 0
-
-
 def tree_rss_kb(pid: int) -> int:
     """The summed resident set of the processes below ``pid`` (the solver and
     its Controls' processes, :mod:`dmapf.worker`), KB."""
-    return sum(_rss_kb(p) for p in _descendants(pid))
+    return sum(allocator.status_kb(p, "VmRSS") for p in _descendants(pid))
 
 
 def run_child(cmd: Sequence[str], kill_after: float, stdout_path: str, stderr_path: str) -> Outcome:

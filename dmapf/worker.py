@@ -36,6 +36,7 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 from clingo.symbol import Symbol, parse_term
 
+from . import allocator
 from .grounding import Externals, Grounder, OutOfMemory, Outcome, Settings, Stopped, Stopper, provenance
 
 #: how often the parent checks its stopper while it waits for an answer (s)
@@ -60,7 +61,8 @@ def available() -> bool:
 
 
 class _Child:
-    """A started ``python -m dmapf.worker`` and the two ends of its pipe."""
+    """A started ``python -m dmapf.worker`` and the parent's ends of its three
+    pipes: requests, answers, and stops."""
 
     def __init__(self) -> None:
         to_child_r, to_child_w = os.pipe()
@@ -86,11 +88,7 @@ class _Child:
 
     def peak_kb(self) -> int:
         """The child's peak resident set so far (``VmHWM``, KB), 0 where unknown."""
-        try:
-            with open(f"/proc/{self.proc.pid}/status") as status:
-                return next((int(line.split()[1]) for line in status if line.startswith("VmHWM:")), 0)
-        except (OSError, ValueError):
-            return 0
+        return allocator.status_kb(self.proc.pid, "VmHWM")
 
     def close(self) -> None:
         """End the child: its pipe closes, and it exits (even in an abandoned grounding)."""
