@@ -164,9 +164,16 @@ class Session:
 
         All of them at once: growing only the tightest first took 84 s
         instead of 32 s on KRR-SU's room20x20 (Instance1, input1), the
-        expansion cycling through more rounds.
+        expansion cycling through more rounds.  But none to ``full`` while
+        another can still grow within a bound (on the warehouse with 200
+        agents and 20 joining, an agent of a core grew to ``full`` though the
+        other's wider window was what the plan needed: the event took 194 s).
         """
         grown = [a for a in agents if not self.bound_of(a).full]
+        # `full` is the last resort (on a large map one such slot takes a
+        # minute to ground): while others of the core can still grow within
+        # a bound, only they do
+        grown = [a for a in grown if not self.bound_of(a).grow().full] or grown
         self.widened = True
         if grown:
             for a in grown:

@@ -76,6 +76,9 @@ class Bound:
 
     slack: Optional[int]
     corridor: Optional[int]
+    #: the last rung before ``full``: the window keeps the straight lane
+    #: beside the way around parked agents, so it holds every narrower window
+    both: bool = False
 
     def grow(self) -> "Bound":
         """The next bound: the slack doubled and the corridor one wider, then none (``full``).
@@ -83,21 +86,28 @@ class Bound:
         The slack grows faster: in narrow aisles an agent mostly needs time
         to wait in a side gap, which a corridor of 1-2 cells already holds
         (measured on the warehouse map: doubling both made slots 2x larger).
-        No bound comes after a slack of 128 (and a corridor of 7 from 2):
-        on a large map it is the whole map at every time (a slot of 336,000
-        positions on the 161x63 warehouse, 37 s to ground, and the next
-        agent's, linked to it, minutes), so the rungs before it are worth trying.
+        After a slack of 128 (and a corridor of 7 from 2) comes one more
+        rung, ``both lanes``, and then ``full``: on a large map that is the
+        whole map at every time (a slot of 336,000 positions on the 161x63
+        warehouse, 37 s to ground, and the next agent's, linked to it,
+        minutes), so the rungs before it are worth trying.  Where others park
+        for good, a corridor follows the way around them; the straight lane
+        is in it only while that way is longer than the slack, so a wider
+        rung can lose a narrower one's plans.  The ``both lanes`` rung holds
+        every narrower window (measured on the warehouse with 200 agents and
+        20 joining: an agent whose window had lost its straight lane grew to
+        ``full``, and the event took 194 s).
         """
-        if self.slack is None:
+        if self.slack is None or self.both:
             return Bound(None, None)
         slack = self.slack * 2 if 0 < self.slack * 2 <= 128 else (8 if self.slack == 0 else None)
         if slack is None:
-            return Bound(None, None)
+            return Bound(None, None) if self.corridor is None else Bound(self.slack, self.corridor, True)
         return Bound(slack, None if self.corridor is None else self.corridor + 1)
 
     def covers(self, other: "Bound") -> bool:
         """Whether this bound is at least as wide as ``other`` (bounds grow along one chain)."""
-        return self.slack is None or (other.slack is not None and self.slack >= other.slack)
+        return self.slack is None or (other.slack is not None and (self.slack, self.both) >= (other.slack, other.both))
 
     @property
     def full(self) -> bool:
@@ -107,7 +117,8 @@ class Bound:
     def __str__(self) -> str:
         if self.slack is None:
             return "full"
-        return f"{self.slack}" + ("" if self.corridor is None else f"/corridor {self.corridor}")
+        return (f"{self.slack}" + ("" if self.corridor is None else f"/corridor {self.corridor}")
+                + (", both lanes" if self.both else ""))
 
 
 def shortest_route(g: Graph, v0: int, to_goal: List[int]) -> List[int]:
@@ -307,7 +318,7 @@ class State:
         if bound.corridor is not None and sum(hi - lo + 1 for lo, hi in cells.values()) > CORRIDOR_FROM:
             around, extra = self._around_parked(agent, t0, v0, d2, bound)
             lane = near(g, shortest_route(g, v0, around), bound.corridor)
-            if extra:  # the way around parked agents is longer than the slack: both lanes, and the time for it
+            if extra or bound.both:  # the way around parked agents is longer than the slack: both lanes, and the time for it
                 lane = list(dict.fromkeys(lane + near(g, shortest_route(g, v0, d2), bound.corridor)))
                 deadline = min(te, deadline + extra)
             cells = self._cells(lane, d1, d2, t0, te, deadline, goal)

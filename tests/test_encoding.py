@@ -551,6 +551,37 @@ def test_slack_windows_are_the_bounded_detours(seed: int) -> None:
         assert window_states(cells) == brute, (text, t0, te, slack)
 
 
+def test_the_last_bounded_rung_holds_every_narrower_window(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Two lanes, rows 0 and 6, joined at both ends; agent 2 parks for good
+    in the middle of row 0.  Agent 1's corridor follows the way around it
+    (16 steps longer); while that way is longer than the slack the straight
+    lane is in the window too, so slack 16 (corridor 4) loses the straight
+    lane that slack 4 held.  The ``both lanes`` rung after 128 holds every
+    narrower window again, and only ``full`` comes after it."""
+    import dmapf.state
+
+    monkeypatch.setattr(dmapf.state, "CORRIDOR_FROM", 0)
+    walls = " ".join(f"obstacle(({x},{y}))." for x in range(1, 19) for y in range(1, 6))
+    text = (f"grid(20,7). {walls} makespan(60). agent(1..2).\n"
+            "start(1,(1,0)). goal(1,(18,0)). start(2,(9,0)). goal(2,(9,0)).\n")
+    state, inst = state_for(text)
+    a1, a2 = inst.agents
+    state.end[a1] = state.end[a2] = 60
+    state.plan[a2] = {t: V(9, 0) for t in range(61)}
+    rungs = [Bound(4, 2)]
+    while not rungs[-1].full:
+        rungs.append(rungs[-1].grow())
+    assert [str(b) for b in rungs] == ["4/corridor 2", "8/corridor 3", "16/corridor 4", "32/corridor 5",
+                                       "64/corridor 6", "128/corridor 7", "128/corridor 7, both lanes", "full"]
+    assert all(later.covers(earlier) and not earlier.covers(later)
+               for earlier, later in zip(rungs[4:], rungs[5:]))
+    states = [window_states(state.window(a1, 0, b)) for b in rungs]
+    assert (V(9, 0), 8) in states[0] and (V(9, 0), 8) not in states[2]  # the straight lane lost
+    last = states[-2]
+    for narrower in states[:-2]:
+        assert narrower <= last, sorted(narrower - last)[:3]
+
+
 @pytest.mark.parametrize("hold_first", [True, False], ids=["hold-then-slot", "slot-then-hold"])
 def test_chain_facts_match_what_control_writes(hold_first: bool) -> None:
     """The hand-written chain facts above are the ones control.py writes."""

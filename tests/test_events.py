@@ -445,6 +445,22 @@ def test_only_the_agents_of_a_smallest_core_widen(monkeypatch: pytest.MonkeyPatc
     assert res.metrics["soc"] == 35  # agent 2 waits 9 steps in the pocket
 
 
+def test_no_window_grows_to_full_while_another_of_the_core_can_grow() -> None:
+    """``full`` is the last resort: of a core, an agent at the last bounded
+    rung waits while another still grows within a bound; alone, it grows."""
+    from types import SimpleNamespace
+    from dmapf.report import EventLog
+    from dmapf.state import Bound
+    last = Bound(128, 7, True)
+    a, b = Number(1), Number(2)
+    fake = SimpleNamespace(bound=Bound(4, 2), wider={a: last, b: Bound(16, 4)}, widened=False, log=EventLog())
+    fake.bound_of = lambda agent: session.Session.bound_of(fake, agent)  # type: ignore[arg-type]
+    session.Session.widen(fake, "core", 0, [a, b])  # type: ignore[arg-type]
+    assert fake.wider == {a: last, b: Bound(32, 5)}
+    session.Session.widen(fake, "core", 0, [a])  # type: ignore[arg-type]
+    assert fake.wider[a].full and fake.widened
+
+
 def test_the_initial_team_has_no_settle_step_and_an_event_has() -> None:
     """Nothing has executed while the team is built batch by batch, so its
     batches skip settle; an event on existing plans with changed agents settles."""
