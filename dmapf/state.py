@@ -95,8 +95,8 @@ class Bound:
         is in it only while that way is longer than the slack, so a wider
         rung can lose a narrower one's plans.  The ``both lanes`` rung holds
         every narrower window (measured on the warehouse with 200 agents and
-        20 joining: an agent whose window had lost its straight lane grew to
-        ``full``, and the event took 194 s).
+        20 joining: agent 36's final plan lay inside its windows at 4 and 8,
+        but not at 16 or 32, where it passes a cell before its owner parks).
         """
         if self.slack is None or self.both:
             return Bound(None, None)
@@ -318,7 +318,9 @@ class State:
         if bound.corridor is not None and sum(hi - lo + 1 for lo, hi in cells.values()) > CORRIDOR_FROM:
             around, extra = self._around_parked(agent, t0, v0, d2, bound)
             lane = near(g, shortest_route(g, v0, around), bound.corridor)
-            if extra or bound.both:  # the way around parked agents is longer than the slack: both lanes, and the time for it
+            # both lanes, and the time for the way around: where that way is
+            # longer than the slack, and always at the `both lanes` rung
+            if extra or bound.both:
                 lane = list(dict.fromkeys(lane + near(g, shortest_route(g, v0, d2), bound.corridor)))
                 deadline = min(te, deadline + extra)
             cells = self._cells(lane, d1, d2, t0, te, deadline, goal)
