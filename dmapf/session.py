@@ -176,8 +176,8 @@ class Session:
         grown = [a for a in grown if not self.bound_of(a).grow().full] or grown
         self.widened = True
         if grown:
-            for a in grown:
-                self.wider[a] = self.bound_of(a).grow()
+            for a in grown:  # at once as wide as another plan passing its goal needs
+                self.wider[a] = self.bound_of(a).grow_to(self.state.goal_wait(a, t))
             self.log.add("bound", t, f"{why}: detour bound of {names(grown)} now "
                                      f"{', '.join(sorted({str(self.wider[a]) for a in grown}))}")
             return

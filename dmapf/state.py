@@ -105,6 +105,16 @@ class Bound:
             return Bound(None, None) if self.corridor is None else Bound(self.slack, self.corridor, True)
         return Bound(slack, None if self.corridor is None else self.corridor + 1)
 
+    def grow_to(self, slack: int) -> "Bound":
+        """The next bound, or a later one below ``both lanes`` whose slack reaches ``slack``."""
+        bound = self.grow()
+        while bound.slack is not None and not bound.both and bound.slack < slack:
+            wider = bound.grow()
+            if wider.full or wider.both:
+                break
+            bound = wider
+        return bound
+
     def covers(self, other: "Bound") -> bool:
         """Whether this bound is at least as wide as ``other`` (bounds grow along one chain)."""
         return self.slack is None or (other.slack is not None and (self.slack, self.both) >= (other.slack, other.both))
@@ -296,6 +306,20 @@ class State:
             return True
         d = self.distance(self.origin(agent, t0), goal, t0)
         return d is not None and t0 + d <= self.end[agent]
+
+    def goal_wait(self, agent: Agent, t0: int) -> int:
+        """The steps beyond its shortest arrival from ``t0`` before the agent can
+        stay at its goal: another plan passes the goal until then (0 if none)."""
+        goal = self.goal.get(agent)
+        if goal is None or self.vanish:
+            return 0
+        last = max((t for b, cells in self.plan.items() if b != agent
+                    for t, v in cells.items() if v == goal and t >= t0), default=None)
+        if last is None:
+            return 0
+        t0 = max(t0, self.entry.get(agent, t0))
+        d = self.distance(self.origin(agent, t0), goal, t0)
+        return 0 if d is None else max(0, last + 1 - t0 - d)
 
     def window(self, agent: Agent, t0: int, bound: Bound) -> Optional[Window]:
         """Where the agent may be when from ``t0``: ``None`` if its goal is unreachable."""

@@ -582,6 +582,27 @@ def test_the_last_bounded_rung_holds_every_narrower_window(monkeypatch: pytest.M
         assert narrower <= last, sorted(narrower - last)[:3]
 
 
+def test_a_window_grows_at_once_to_wait_for_a_plan_that_passes_its_goal() -> None:
+    """Agent 2's goal lies on agent 1's way, which passes it at t=14: agent 2
+    (shortest arrival t=3) must wait 12 steps, so its bound grows at once to
+    the first rung whose slack holds that wait, never beyond ``128/corridor 7``."""
+    text = ("grid(20,1). makespan(30). agent(1..2).\n"
+            "start(1,(0,0)). goal(1,(19,0)). start(2,(2,0)). goal(2,(5,0)).\n")
+    state, inst = state_for(text)
+    a1, a2 = inst.agents
+    state.end[a1] = state.end[a2] = 30
+    # agent 1 reaches (5,0) at t=5, waits there until t=14, then goes on to (19,0)
+    state.plan[a1] = {t: V(min(t, 5) if t <= 14 else min(t - 9, 19), 0) for t in range(31)}
+    assert state.goal_wait(a2, 0) == 12 and state.goal_wait(a1, 0) == 0
+    assert state.goal_wait(a2, 15) == 0  # nobody passes the goal from t=15 on
+    assert Bound(4, 2).grow_to(12) == Bound(16, 4)
+    assert Bound(4, 2).grow_to(0) == Bound(4, 2).grow() == Bound(8, 3)
+    assert Bound(8, 3).grow_to(75) == Bound(128, 7)
+    assert Bound(64, 6).grow_to(500) == Bound(128, 7)
+    assert Bound(128, 7).grow_to(500) == Bound(128, 7, True)
+    assert Bound(128, 7, True).grow_to(500).full
+
+
 @pytest.mark.parametrize("hold_first", [True, False], ids=["hold-then-slot", "slot-then-hold"])
 def test_chain_facts_match_what_control_writes(hold_first: bool) -> None:
     """The hand-written chain facts above are the ones control.py writes."""

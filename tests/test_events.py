@@ -453,7 +453,8 @@ def test_no_window_grows_to_full_while_another_of_the_core_can_grow() -> None:
     from dmapf.state import Bound
     last = Bound(128, 7, True)
     a, b = Number(1), Number(2)
-    fake = SimpleNamespace(bound=Bound(4, 2), wider={a: last, b: Bound(16, 4)}, widened=False, log=EventLog())
+    fake = SimpleNamespace(bound=Bound(4, 2), wider={a: last, b: Bound(16, 4)}, widened=False, log=EventLog(),
+                           state=SimpleNamespace(goal_wait=lambda agent, t: 0))
     fake.bound_of = lambda agent: session.Session.bound_of(fake, agent)  # type: ignore[arg-type]
     session.Session.widen(fake, "core", 0, [a, b])  # type: ignore[arg-type]
     assert fake.wider == {a: last, b: Bound(32, 5)}
