@@ -75,7 +75,7 @@ class Steps(Session):
         return True
 
     def expand(self, t: int, conflict: List[Agent], nc: List[Agent],
-               kept: Sequence[Agent] = ()) -> Tuple[List[Agent], bool]:
+               kept: Sequence[Agent] = (), together: Set[Agent] = frozenset()) -> Tuple[List[Agent], bool]:
         """Step 3c: replan all of C, collisions with NC as weak constraints.
 
         The model's own ``hit``/``hit_h`` atoms say who collided: the NC
@@ -101,6 +101,8 @@ class Steps(Session):
         plans = self.parts.extract(best, slots)
         replanned = best.replanned()
         collided, hit = self.parts.hits(best, slots)
+        if hit:  # the agents that cycled together stay in C together (resolve)
+            collided = set(collided) | (together & set(conflict))
         free = [a for a in conflict if a not in collided]
         self.log.add("expand", t, f"step 3c: replan C={names(conflict)} against NC: "
                                   f"{best.cost[0] if best.cost else 0} collisions; NC agents hit {names(hit)} "
@@ -247,21 +249,38 @@ class Steps(Session):
         if self.step1(t, initial, [a for a in everyone if a not in initial and a not in kept], kept):
             return
         conflict = list(initial) + [a for a in kept if a not in initial]
-        seen: Set[frozenset] = set()
+        history: List[frozenset] = []  # C after each failed step 3a, with its windows
+        cycles: Set[frozenset] = set()  # the agents of each cycle so far
+        together: Set[Agent] = set()  # the agents of a cycle that recurred: they stay in C
         while True:
-            conflict, done = self.expand(t, conflict, [a for a in everyone if a not in conflict], kept)
+            conflict, done = self.expand(t, conflict, [a for a in everyone if a not in conflict], kept, together)
             kept = ()
             if done or self.subset(t, conflict, [a for a in everyone if a not in conflict]):
                 self.settle(t, initial)
                 return
             state = frozenset((a, self.bound_of(a)) for a in conflict)
-            if state in seen:  # the expansion cycles: the windows are too tight for C
-                if all(self.bound_of(a).full for a in conflict):
-                    self.log.add("cycle", t, "the expansion cycles: replanning everyone")
-                    self.replan_all(t, everyone)
+            history.append(state)
+            if state not in history[:-1]:
+                continue
+            # the expansion cycles: the windows are too tight for C, or C takes
+            # turns among agents that only together can make room for each other
+            cycle = frozenset(a for s in history[history.index(state):] for a, _ in s)
+            if cycle in cycles and not cycle <= together:  # it cycled so before: widening did not help
+                together |= cycle
+                conflict = sorted(set(conflict) | together)
+                self.log.add("cycle", t, f"the expansion cycles again: C={names(conflict)}, the agents "
+                                         f"that took turns in C, together", conflict=tuple(conflict))
+                history.append(frozenset((a, self.bound_of(a)) for a in conflict))
+                if self.subset(t, conflict, [a for a in everyone if a not in conflict]):
+                    self.settle(t, initial)
                     return
-                self.widen("the expansion cycles", t, conflict)
-            seen.add(state)
+                continue
+            cycles.add(cycle)
+            if all(self.bound_of(a).full for a in conflict):
+                self.log.add("cycle", t, "the expansion cycles: replanning everyone")
+                self.replan_all(t, everyone)
+                return
+            self.widen("the expansion cycles", t, conflict)
 
     def replan_all(self, t: int, initial: List[Agent]) -> None:
         """The baseline: replan every agent present at ``t``."""

@@ -104,6 +104,7 @@ OPTIONS: List[Tuple[str, str, str]] = [
     ("corridor", "<n>", "Cells within <n> of one shortest route, an integer or 'full'; grows with the bound"),
     ("initial", "<mode>", "Plain MAPF: {batches: insert the team batch by batch|joint: plan it jointly}"),
     ("batch", "<n>", "Agents per batch of --initial=batches"),
+    ("order", "<o>", "--initial=batches inserts the team {near: nearest goals first|given: in the instance's order}"),
     ("soc-budget", "<n>", "Conflicts for the sum-of-costs phase (deterministic bound)"),
     ("expand-budget", "<n>", "Conflicts for the expansion step 3c"),
     ("on-occupied", "<mode>", "A joiner whose start is occupied {wait: waits at the entrance until it is free|"
@@ -180,6 +181,7 @@ def options_from(values: Dict[str, str], flags: Dict[str, bool], limit: Optional
         corridor=_bound(get("corridor", str(d.corridor)), "corridor"),
         initial=_choice(get("initial", d.initial), "initial"),
         batch=_count(get("batch", str(d.batch)), "batch", 1),
+        order=_choice(get("order", d.order), "order"),
         soc_budget=_count(get("soc-budget", str(d.soc_budget)), "soc-budget", 1),
         expand_budget=_count(get("expand-budget", str(d.expand_budget)), "expand-budget", 1),
         on_occupied=_choice(get("on-occupied", d.on_occupied), "on-occupied"),

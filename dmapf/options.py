@@ -13,6 +13,8 @@ from typing import Optional
 STRATEGIES = ("conflict", "enumerate", "replan-all", "min-change", "retime")
 #: how the initial team of a plain instance is planned
 INITIAL = ("batches", "joint")
+#: the order in which ``--initial batches`` inserts the team
+ORDER = ("near", "given")
 #: what a joiner does when its start is occupied at its join time
 ON_OCCUPIED = ("wait", "refuse")
 #: the online protocol's formats
@@ -26,7 +28,7 @@ CONTROL_PROCESS = ("yes", "no")
 
 #: the options with a fixed set of values (the command line's and the library's)
 CHOICES = {"strategy": STRATEGIES, "on_goal": ("stay", "vanish"), "horizon": ("absolute", "relative"),
-           "quality": ("soc", "any"), "initial": INITIAL, "on_occupied": ON_OCCUPIED, "format": FORMATS,
+           "quality": ("soc", "any"), "initial": INITIAL, "order": ORDER, "on_occupied": ON_OCCUPIED, "format": FORMATS,
            "keep": KEEP, "control_process": CONTROL_PROCESS}
 
 #: the largest count option (budgets, batch, bounds): clasp's solve limits are 32-bit
@@ -74,6 +76,9 @@ class Options:
     keep: str = "current"
     #: agents per batch of ``--initial batches``
     batch: int = 8
+    #: ``--initial batches`` inserts the agents with the nearest goals first
+    #: (``near``), or in the instance's order (``given``)
+    order: str = "near"
     #: a rebuilt Control runs in a child process (``yes``) or in this one (``no``)
     control_process: str = "yes"
     #: ``joint``: find the smallest horizon (True) or plan to the makespan

@@ -175,6 +175,7 @@ class Strategies(Steps):
             return
         self.record.all_proven = False  # neither the horizon nor the soc is proven
         size = max(1, self.opts.batch)
+        team = self.insertion_order(team)
         self.building = True
         streak = 0  # batches in a row that needed wider windows
         first: Optional[Bound] = None
@@ -193,6 +194,26 @@ class Strategies(Steps):
             self.building = False
         self.log.add("batch", 0, "initial team: a batch cannot be inserted; planning everyone jointly")
         self.plain(team)
+
+    def insertion_order(self, team: List[Agent]) -> List[Agent]:
+        """The order of ``--initial batches`` (``--order``): the nearest goals first, or as given.
+
+        An agent that arrives early parks before the later ones pass its
+        goal, and they go around it; inserted later, it would block plans
+        already made, which the conflict resolution must then change
+        (README, "Planning the initial team").
+        """
+        if self.opts.order == "given":
+            return team
+        state = self.state
+        far = len(state.graph.verts)  # an unreachable goal: last (its agent is reported)
+
+        def distance(a: Agent) -> int:
+            if a not in state.goal:
+                return 0
+            d = state.distance(state.origin(a, 0), state.goal[a], 0)
+            return far if d is None else d
+        return sorted(team, key=distance)  # (a stable sort: ties keep the given order)
 
     def insert(self, batch: List[Agent], planned: int, first: Optional[Bound] = None) -> bool:
         """Insert one batch of the initial team by the method (an event at t=0).

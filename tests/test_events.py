@@ -372,7 +372,8 @@ def test_expansion_on_a_graph_with_integer_vertices() -> None:
 
 
 def test_batches_start_wider_for_good_once_two_in_a_row_widened() -> None:
-    """The initial team (8x8, 15 % obstacles, 30 agents, batches of 4): the
+    """The initial team (8x8, 15 % obstacles, 30 agents, batches of 4 in the
+    instance's order): the
     sixth and seventh batches widen windows, so the eighth starts one bound
     wider (its log line says so) and the plans stay valid; a batch before two
     widening ones in a row starts at the first bound."""
@@ -380,7 +381,7 @@ def test_batches_start_wider_for_good_once_two_in_a_row_widened() -> None:
     from dmapf.report import EventLog
     text = generate.plain(8, 30, seed=1, density=0.15)
     log = EventLog()
-    solve_and_validate(text, batch=4, log=log)
+    solve_and_validate(text, batch=4, order="given", log=log)
     batches = log.of_kind("batch")
     wider = [i for i, s in enumerate(batches) if "windows from detour bound 8/corridor 3" in s.text]
     assert wider and wider == list(range(wider[0], len(batches)))  # from there on, for good
@@ -388,6 +389,21 @@ def test_batches_start_wider_for_good_once_two_in_a_row_widened() -> None:
     assert len(bounds) >= 2
     # each batch before the first wider one started at the first bound
     assert all("windows from" not in s.text for s in batches[:wider[0]])
+
+
+@pytest.mark.parametrize("order", ["near", "given"])
+def test_the_batches_insert_the_nearest_goals_first(order: str) -> None:
+    """``--order near`` (the default) inserts the agents by the distance to
+    their goals, ties in the instance's order; ``--order given`` keeps that order."""
+    from dmapf.report import EventLog
+    text = ("grid(12,3). makespan(20). agent(1..4).\n"
+            "start(1,(0,0)). goal(1,(11,0)). start(2,(0,1)). goal(2,(3,1)).\n"
+            "start(3,(0,2)). goal(3,(8,2)). start(4,(11,1)). goal(4,(8,1)).\n")
+    log = EventLog()
+    solve_and_validate(text, batch=1, order=order, log=log)
+    inserted = [s.conflict for s in log.of_kind("batch")]
+    names = [tuple(a.number for a in c) for c in inserted]
+    assert names == ([(2,), (4,), (3,), (1,)] if order == "near" else [(1,), (2,), (3,), (4,)])
 
 
 def test_the_widening_history_of_the_batches(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -460,6 +476,40 @@ def test_no_window_grows_to_full_while_another_of_the_core_can_grow() -> None:
     assert fake.wider == {a: last, b: Bound(32, 5)}
     session.Session.widen(fake, "core", 0, [a])  # type: ignore[arg-type]
     assert fake.wider[a].full and fake.widened
+
+
+def test_agents_that_take_turns_in_c_again_after_a_widening_stay_in_c_together() -> None:
+    """The expansion cycles between C={32,35} and C={21,32}: the windows grow
+    first; when the same agents cycle again, they form C together and stay in
+    it (the expansion does not move the collision-free ones of them to NC)."""
+    from types import SimpleNamespace
+    from dmapf.control import Steps
+    from dmapf.report import EventLog
+    from dmapf.state import Bound
+    n = {i: Number(i) for i in (21, 32, 35, 40)}
+    turns = [[n[32], n[35]], [n[21], n[32]]]
+    calls: List[tuple] = []
+    steps = object.__new__(Steps)
+    steps.log = EventLog()
+    steps.bound, steps.wider, steps.widened = Bound(4, 2), {}, False
+    steps.state = SimpleNamespace(present=lambda t: list(n.values()), goal_wait=lambda agent, t: 0)
+    steps.step1 = lambda t, initial, nc, kept: False
+    steps.settle = lambda t, initial: calls.append(("settle",))
+
+    def expand(t, conflict, nc, kept=(), together=frozenset()):
+        calls.append(("expand", tuple(sorted(a.number for a in conflict)), tuple(sorted(a.number for a in together))))
+        return turns[sum(1 for c in calls if c[0] == "expand") % 2], False
+
+    def subset(t, conflict, nc):
+        calls.append(("subset", tuple(sorted(a.number for a in conflict))))
+        return len(conflict) == 3
+
+    steps.expand, steps.subset = expand, subset
+    steps.resolve(0, [n[35]])
+    assert ("subset", (21, 32, 35)) in calls and calls[-1] == ("settle",)
+    widened = [s.text for s in steps.log.of_kind("bound")]
+    assert len(widened) == 1 and "the expansion cycles" in widened[0]
+    assert any("together" in s.text for s in steps.log.of_kind("cycle"))
 
 
 def test_the_initial_team_has_no_settle_step_and_an_event_has() -> None:
