@@ -244,6 +244,9 @@ class Steps(Session):
 
         ``kept``: delayed or displaced agents; their forced plans are tentative
         (kept in step 1 and in the first expansion), and they are in C.
+        When the expansion cycles (a C with the same windows comes back), the
+        windows of C grow; when the same agents then cycle again, they form C
+        and stay in it together (README, "The method").
         """
         everyone = [a for a in self.state.present(t) if a not in initial] + initial
         if self.step1(t, initial, [a for a in everyone if a not in initial and a not in kept], kept):
