@@ -297,15 +297,21 @@ class State:
         cells = self.plan.get(agent)
         return cells[t0] if cells is not None and t0 in cells else self.inst.start[agent]
 
+    def earliest_arrival(self, agent: Agent, t0: int) -> Optional[int]:
+        """The earliest time the agent can be at its goal, planned from ``t0`` (or
+        from its entry if it is yet to enter); ``None`` without a goal or a way there."""
+        t0 = max(t0, self.entry.get(agent, t0))
+        goal = self.goal.get(agent)
+        d = None if goal is None else self.distance(self.origin(agent, t0), goal, t0)
+        return None if d is None else t0 + d
+
     def reachable(self, agent: Agent, t0: int) -> bool:
         """Whether the agent can still reach its goal (if any) by the end of its presence
         (from ``t0``, or from its entry if it is yet to enter)."""
-        t0 = max(t0, self.entry.get(agent, t0))
-        goal = self.goal.get(agent)
-        if goal is None:
+        if agent not in self.goal:
             return True
-        d = self.distance(self.origin(agent, t0), goal, t0)
-        return d is not None and t0 + d <= self.end[agent]
+        arrival = self.earliest_arrival(agent, t0)
+        return arrival is not None and arrival <= self.end[agent]
 
     def goal_wait(self, agent: Agent, t0: int) -> int:
         """The steps beyond its shortest arrival from ``t0`` before the agent can
@@ -315,11 +321,8 @@ class State:
             return 0
         last = max((t for b, cells in self.plan.items() if b != agent
                     for t, v in cells.items() if v == goal and t >= t0), default=None)
-        if last is None:
-            return 0
-        t0 = max(t0, self.entry.get(agent, t0))
-        d = self.distance(self.origin(agent, t0), goal, t0)
-        return 0 if d is None else max(0, last + 1 - t0 - d)
+        arrival = None if last is None else self.earliest_arrival(agent, t0)
+        return 0 if arrival is None else max(0, last + 1 - arrival)
 
     def window(self, agent: Agent, t0: int, bound: Bound) -> Optional[Window]:
         """Where the agent may be when from ``t0``: ``None`` if its goal is unreachable."""

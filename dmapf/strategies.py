@@ -211,8 +211,8 @@ class Strategies(Steps):
         def distance(a: Agent) -> int:
             if a not in state.goal:
                 return 0
-            d = state.distance(state.origin(a, 0), state.goal[a], 0)
-            return far if d is None else d
+            arrival = state.earliest_arrival(a, 0)
+            return far if arrival is None else arrival
         return sorted(team, key=distance)  # (a stable sort: ties keep the given order)
 
     def insert(self, batch: List[Agent], planned: int, first: Optional[Bound] = None) -> bool:
