@@ -146,11 +146,11 @@ class Steps(Session):
         if not moved:
             return
         agents = list(initial) + moved
-        # every slot of the first bound (a window always holds its agent's current
-        # plan): mostly those of step 1 and 3c again, where the event's bound
-        # would ground them anew (measured: 20 joiners into 100 on
+        # every slot of the opening bound (a window always holds its agent's
+        # current plan): mostly those of step 1 and 3c again, where the event's
+        # bound would ground them anew (measured: 20 joiners into 100 on
         # random-32-32-10, the settle step took 6.0 s with them, 0.9 s without)
-        wide, self.bound, wider, self.wider = self.bound, self.first_bound(), self.wider, {}
+        wide, self.bound, wider, self.wider = self.bound, self.opening_bound(), self.wider, {}
         try:
             slots = self.slots_for(agents, t)
         finally:

@@ -69,6 +69,9 @@ class Session:
         self.spent_stats: Dict[str, Any] = {}
         self.settings: Settings = {}
         self.parts = self.fresh_parts()
+        #: the bound every batch and event starts at once the batches of the
+        #: initial team found the map crowded (:meth:`Strategies.plan_team`)
+        self.opening: Optional[Bound] = None
         self.bound = self.first_bound()
         #: agents whose windows grew beyond the event's bound (an unsatisfiable core)
         self.wider: Dict[Agent, Bound] = {}
@@ -142,13 +145,18 @@ class Session:
                                    f"({len(self.parts.holds)} plans)")
 
     def first_bound(self) -> Bound:
-        """The detour bound every event starts with."""
+        """The detour bound of ``--slack`` and ``--corridor``, the first rung."""
         slack = self.opts.slack
         return Bound(slack, None if slack is None else self.opts.corridor)
 
+    def opening_bound(self) -> Bound:
+        """The bound every batch and event starts at: the first bound, or one rung
+        wider once the batches of the initial team found the map crowded."""
+        return self.first_bound() if self.opening is None else self.opening
+
     def start_bound(self) -> None:
-        """Every window of a new event (or phase) starts at the first bound."""
-        self.bound = self.first_bound()
+        """Every window of a new event (or batch, or phase) starts at the opening bound."""
+        self.bound = self.opening_bound()
         self.wider = {}
         self.widened = False
 

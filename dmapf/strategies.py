@@ -20,7 +20,6 @@ from dmapf.grounding import Outcome, Stopped
 from dmapf.parts import ext
 from dmapf.report import names
 from dmapf.session import Agent, Assumptions, Unsolvable
-from dmapf.state import Bound
 
 
 class Strategies(Steps):
@@ -178,14 +177,13 @@ class Strategies(Steps):
         team = self.insertion_order(team)
         self.building = True
         streak = 0  # batches in a row that needed wider windows
-        first: Optional[Bound] = None
         try:
             for i in range(0, len(team), size):
                 if i and self.worth_rebuilding(0):
                     self.rebuild(0)
-                if first is None and streak >= 2 and not self.first_bound().full:
-                    first = self.first_bound().grow()  # for good: the map is crowded
-                if not self.insert(team[i:i + size], i, first):
+                if self.opening is None and streak >= 2 and not self.first_bound().full:
+                    self.opening = self.first_bound().grow()  # for good: the map is crowded
+                if not self.insert(team[i:i + size], i):
                     break
                 streak = streak + 1 if self.widened else 0
             else:
@@ -215,26 +213,25 @@ class Strategies(Steps):
             return far if arrival is None else arrival
         return sorted(team, key=distance)  # (a stable sort: ties keep the given order)
 
-    def insert(self, batch: List[Agent], planned: int, first: Optional[Bound] = None) -> bool:
+    def insert(self, batch: List[Agent], planned: int) -> bool:
         """Insert one batch of the initial team by the method (an event at t=0).
 
-        ``first``: the bound its windows start at, if not the first bound.
-        Once two batches in a row had to widen windows, all later ones start
-        one bound wider (:meth:`plan_team`): on the warehouse map nearly every
-        batch from the fifth on widened, and starting there saves the futile
-        rounds at the first bound (measured: warehouse 100 12.8 s instead of
-        20.0 s; warehouse 200 solved in 168 s, where 184 agents were planned
-        after 118 s without it), while on random-32-32-10, where two batches in
-        thirteen widened, apart, every batch at the wider bound cost 13.5 s
-        instead of 8.8 s (README, "Planning the initial team").
+        Its windows start at the opening bound.  Once two batches in a row
+        had to widen windows, all later ones start one bound wider
+        (:meth:`plan_team`), and so does every event after them: on the
+        warehouse map nearly every batch from the fifth on widened, and
+        starting there saves the futile rounds at the first bound (measured:
+        warehouse 100 12.8 s instead of 20.0 s; warehouse 200 solved in 168 s,
+        where 184 agents were planned after 118 s without it), while on
+        random-32-32-10, where two batches in thirteen widened, apart, every
+        batch at the wider bound cost 13.5 s instead of 8.8 s (README,
+        "Planning the initial team").
         """
         self.start_bound()
-        if first is not None:
-            self.bound = first
         self.journal = {}
         self.log.add("batch", 0, f"initial team: insert {names(batch)} with {planned} agents planned"
-                                 + (f" (windows from detour bound {first}: two batches in a row widened)"
-                                    if first is not None else ""),
+                                 + (f" (windows from detour bound {self.opening}: two batches in a row widened)"
+                                    if self.opening is not None else ""),
                      conflict=tuple(batch), nc=planned)
         try:
             self.resolve(0, batch)

@@ -415,8 +415,8 @@ def test_the_widening_history_of_the_batches(monkeypatch: pytest.MonkeyPatch) ->
     pattern = [True, False, True, True, False, False]
     seen: List[object] = []
 
-    def insert(self: Strategies, batch: list, planned: int, first: object = None) -> bool:
-        seen.append(first)
+    def insert(self: Strategies, batch: list, planned: int) -> bool:
+        seen.append(self.opening)
         self.widened = pattern[len(seen) - 1]
         for a in batch:
             self.state.plan[a] = {0: self.inst.start[a]}
@@ -431,6 +431,23 @@ def test_the_widening_history_of_the_batches(monkeypatch: pytest.MonkeyPatch) ->
     seen.clear()
     app.solve_text(text, Options(batch=2, slack=None))
     assert seen == [None] * 6
+
+
+def test_events_after_a_crowded_team_start_at_its_opening_bound() -> None:
+    """Once the batches found the map crowded, every later batch and event
+    starts one rung wider (``opening``); the settle step grounds its slots there too."""
+    from types import SimpleNamespace
+    from dmapf import session
+    from dmapf.options import Options
+    from dmapf.state import Bound
+    fake = SimpleNamespace(opts=Options(), opening=None, wider={"x": Bound(16, 4)}, widened=True)
+    for name in ("first_bound", "opening_bound"):
+        setattr(fake, name, getattr(session.Session, name).__get__(fake))
+    session.Session.start_bound(fake)  # type: ignore[arg-type]
+    assert fake.bound == Bound(4, 2) and not fake.wider and not fake.widened
+    fake.opening = Bound(4, 2).grow()
+    session.Session.start_bound(fake)  # type: ignore[arg-type]
+    assert fake.bound == Bound(8, 3) == fake.opening_bound()
 
 
 POCKET = ("grid(11,4). agent(1..3). makespan(24).\n"
