@@ -174,7 +174,9 @@ class Method(Entries):
         failures = len(self.record.unplaced) + len(self.record.unreachable)
         self.parts.now = t
         new, forced, kept = self.apply(ev)
-        self.log.add("event", t, f"event t={t}: {ev.describe()}", conflict=tuple(new))
+        crowded = (f" (windows from detour bound {self.opening}: the initial team found the map crowded)"
+                   if self.opening is not None else "")
+        self.log.add("event", t, f"event t={t}: {ev.describe()}{crowded}", conflict=tuple(new))
         status, changed = self.event(t, new, forced, kept)
         self.parts.release_event(t)
         if len(self.record.unplaced) + len(self.record.unreachable) > failures:

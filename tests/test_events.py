@@ -376,7 +376,8 @@ def test_batches_start_wider_for_good_once_two_in_a_row_widened() -> None:
     instance's order): the
     sixth and seventh batches widen windows, so the eighth starts one bound
     wider (its log line says so) and the plans stay valid; a batch before two
-    widening ones in a row starts at the first bound."""
+    widening ones in a row starts at the first bound.  A joiner's event after
+    the team starts at that bound too, and its log line says so."""
     from dmapf import generate
     from dmapf.report import EventLog
     text = generate.plain(8, 30, seed=1, density=0.15)
@@ -389,6 +390,12 @@ def test_batches_start_wider_for_good_once_two_in_a_row_widened() -> None:
     assert len(bounds) >= 2
     # each batch before the first wider one started at the first bound
     assert all("windows from" not in s.text for s in batches[:wider[0]])
+    # an event after the crowded team starts there too (Session.opening)
+    log = EventLog()
+    solve_and_validate(text + "agent(31). start(31,(0,0)). goal(31,(0,3)). join(31,3).\n",
+                       batch=4, order="given", log=log, expect="solved")
+    events = [s.text for s in log.of_kind("event")]
+    assert len(events) == 1 and "windows from detour bound 8/corridor 3: the initial team" in events[0], events
 
 
 @pytest.mark.parametrize("order", ["near", "given"])
