@@ -34,10 +34,10 @@ import itertools
 from typing import Dict, List, Optional, Sequence, Set, Tuple
 
 
-from dmapf.grounding import Stopped
+from dmapf.grounding import Outcome, Stopped
 from dmapf.parts import ext
 from dmapf.report import names
-from dmapf.session import Agent, Session
+from dmapf.session import Agent, Assumptions, Session
 from dmapf.state import Cells
 
 
@@ -133,7 +133,9 @@ class Steps(Session):
         other plan fixed and collisions hard: a changed agent that is not
         replanned follows its version from before the event, and replanning
         it costs 1 (``penalize``).  The current plans are a model, so this
-        only ever returns agents to their plans; a budget that runs out keeps them.
+        only ever returns agents to their plans; a budget that runs out keeps
+        them.  Where some get back, a second core-guided call (``--quality
+        soc``) minimises the others' sum of costs with those fixed.
 
         The batches of the initial team skip it: nothing has executed yet, so no
         plan there is worth keeping for its own sake (measured on the warehouse
@@ -156,9 +158,10 @@ class Steps(Session):
         finally:
             self.bound, self.wider = wide, wider
         self.parts.activate(slots, [a for a in self.state.present(t) if a not in agents], origin=True)
-        # with --quality soc the same call minimises the sum of costs below the changes
-        switches = [ext("changes_only")] if self.opts.quality != "soc" else []
-        switches += [ext("penalize", slots[a]) for a in moved]
+        # only the changes count here: who gets back is decided first, and the
+        # sum of costs only where someone does (a soc level in this core-guided
+        # call cost half of it: random-32-32-10 100 + 20, 0.87 s against 0.46 s, README "The method")
+        switches = [ext("changes_only")] + [ext("penalize", slots[a]) for a in moved]
         for sym in switches:
             self.parts.g.set(sym, True)
         try:
@@ -175,9 +178,23 @@ class Steps(Session):
         if not best.sat or not back:
             return
         chosen = [a for a in agents if a not in back]
-        plans = self.parts.extract(best, slots)
+        plans = self.parts.extract(self.settled_soc(t, self.replanning(slots, chosen, back), best), slots)
         for a in agents:
             self.commit(a, t, plans[a], replanned=a in chosen)
+
+    def settled_soc(self, t: int, assume: Assumptions, best: Outcome) -> Outcome:
+        """The settle step's sum-of-costs phase (``--quality soc``), who gets back
+        fixed by ``assume``: core-guided like its decision (branch and bound
+        took 61 s on warehouse 200 + 20 where this took 2.6 s)."""
+        if self.opts.quality != "soc":
+            return best
+        better = self.solve(assume, optimize=True, budget=self.opts.expand_budget, core=True)
+        if not better.sat:
+            return best
+        self.record.all_proven = self.record.all_proven and better.proven
+        self.log.add("soc", t, f"  sum-of-costs phase: cost {better.cost}, "
+                               f"{'optimal' if better.proven else 'budget reached'}")
+        return better
 
     def subset(self, t: int, conflict: List[Agent], nc: List[Agent]) -> bool:
         """Step 3a: a minimum subset S of C whose replanning resolves all conflicts."""
