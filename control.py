@@ -34,10 +34,10 @@ import itertools
 from typing import Dict, List, Optional, Sequence, Set, Tuple
 
 
-from dmapf.grounding import Outcome, Stopped
+from dmapf.grounding import Stopped
 from dmapf.parts import ext
 from dmapf.report import names
-from dmapf.session import Agent, Assumptions, Session
+from dmapf.session import Agent, Session
 from dmapf.state import Cells
 
 
@@ -178,23 +178,10 @@ class Steps(Session):
         if not best.sat or not back:
             return
         chosen = [a for a in agents if a not in back]
-        plans = self.parts.extract(self.settled_soc(t, self.replanning(slots, chosen, back), best), slots)
+        # the sum of costs core-guided too: branch and bound took 61 s on warehouse 200 + 20, this 2.6 s
+        plans = self.parts.extract(self.quality(t, self.replanning(slots, chosen, back), best, core=True), slots)
         for a in agents:
             self.commit(a, t, plans[a], replanned=a in chosen)
-
-    def settled_soc(self, t: int, assume: Assumptions, best: Outcome) -> Outcome:
-        """The settle step's sum-of-costs phase (``--quality soc``), who gets back
-        fixed by ``assume``: core-guided like its decision (branch and bound
-        took 61 s on warehouse 200 + 20 where this took 2.6 s)."""
-        if self.opts.quality != "soc":
-            return best
-        better = self.solve(assume, optimize=True, budget=self.opts.expand_budget, core=True)
-        if not better.sat:
-            return best
-        self.record.all_proven = self.record.all_proven and better.proven
-        self.log.add("soc", t, f"  sum-of-costs phase: cost {better.cost}, "
-                               f"{'optimal' if better.proven else 'budget reached'}")
-        return better
 
     def subset(self, t: int, conflict: List[Agent], nc: List[Agent]) -> bool:
         """Step 3a: a minimum subset S of C whose replanning resolves all conflicts."""

@@ -229,12 +229,14 @@ class Session:
         return ([(ext("replan", slots[a]), True) for a in replanned] +
                 [(ext("replan", slots[a]), False) for a in kept])
 
-    def quality(self, t: int, assumptions: Assumptions, first: Outcome) -> Outcome:
-        """The bounded sum-of-costs phase (``--quality soc``), replanned set fixed."""
+    def quality(self, t: int, assumptions: Assumptions, first: Outcome, core: bool = False) -> Outcome:
+        """The bounded sum-of-costs phase (``--quality soc``), replanned set fixed
+        (``core``: core-guided, within the ``--expand-budget``)."""
         if self.opts.quality != "soc":
             self.record.all_proven = False
             return first
-        best = self.solve(assumptions, optimize=True, budget=self.opts.soc_budget)
+        budget = self.opts.expand_budget if core else self.opts.soc_budget
+        best = self.solve(assumptions, optimize=True, budget=budget, core=core)
         if not best.sat:
             return first
         self.record.all_proven = self.record.all_proven and best.proven
