@@ -174,8 +174,7 @@ class Method(Entries):
         failures = len(self.record.unplaced) + len(self.record.unreachable)
         self.parts.now = t
         new, forced, kept = self.apply(ev)
-        crowded = (f" (windows from detour bound {self.opening}: the initial team found the map crowded)"
-                   if self.opening is not None else "")
+        crowded = self.opening_note("the initial team found the map crowded")
         self.log.add("event", t, f"event t={t}: {ev.describe()}{crowded}", conflict=tuple(new))
         status, changed = self.event(t, new, forced, kept)
         self.parts.release_event(t)

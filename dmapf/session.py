@@ -154,6 +154,11 @@ class Session:
         wider once the batches of the initial team found the map crowded."""
         return self.first_bound() if self.opening is None else self.opening
 
+    def opening_note(self, why: str) -> str:
+        """What a batch's or event's log line adds when its windows start at a
+        wider opening bound (``why``), else nothing."""
+        return f" (windows from detour bound {self.opening}: {why})" if self.opening is not None else ""
+
     def start_bound(self) -> None:
         """Every window of a new event (or batch, or phase) starts at the opening bound."""
         self.bound = self.opening_bound()

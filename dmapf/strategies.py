@@ -230,8 +230,7 @@ class Strategies(Steps):
         self.start_bound()
         self.journal = {}
         self.log.add("batch", 0, f"initial team: insert {names(batch)} with {planned} agents planned"
-                                 + (f" (windows from detour bound {self.opening}: two batches in a row widened)"
-                                    if self.opening is not None else ""),
+                                 + self.opening_note("two batches in a row widened"),
                      conflict=tuple(batch), nc=planned)
         try:
             self.resolve(0, batch)
