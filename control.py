@@ -34,7 +34,7 @@ import itertools
 from typing import Dict, List, Optional, Sequence, Set, Tuple
 
 
-from dmapf.grounding import Stopped
+from dmapf.grounding import Outcome, Stopped
 from dmapf.parts import ext
 from dmapf.report import names
 from dmapf.session import Agent, Session
@@ -74,8 +74,8 @@ class Steps(Session):
             self.commit(a, t, plans[a])
         return True
 
-    def expand(self, t: int, conflict: List[Agent], nc: List[Agent],
-               kept: Sequence[Agent] = (), together: Set[Agent] = frozenset()) -> Tuple[List[Agent], bool]:
+    def expand(self, t: int, conflict: List[Agent], nc: List[Agent], kept: Sequence[Agent] = (),
+               together: Set[Agent] = frozenset(), ahead: Optional[Outcome] = None) -> Tuple[List[Agent], bool]:
         """Step 3c: replan all of C, collisions with NC as weak constraints.
 
         The model's own ``hit``/``hit_h`` atoms say who collided: the NC
@@ -83,11 +83,12 @@ class Steps(Session):
         the new C and whether no collision was left (the event is solved).
         ``kept`` agents of C (delayed or displaced) keep their forced plans:
         these are their tentative plans, as the others' are this optimum.
+        ``ahead``: this very optimum, where step 3a already solved it (:meth:`soft`).
         """
         while True:
             slots = self.slots_for(conflict, t)
-            best = self.solve_soft(slots, [a for a in conflict if a not in kept], nc, kept,
-                                   self.preferred(conflict, kept))
+            best = ahead if ahead is not None else self.soft(slots, conflict, nc, kept)
+            ahead = None
             if best.sat:
                 break
             if kept:  # a forced plan that cannot be kept at all (it misses its goal): replan it
@@ -115,6 +116,12 @@ class Steps(Session):
         conflict = sorted(collided) + sorted(a for a in hit if a not in collided)
         self.record.bump("conflict_set", len(conflict))
         return conflict, False
+
+    def soft(self, slots: Dict[Agent, int], conflict: List[Agent], nc: List[Agent],
+             kept: Sequence[Agent] = ()) -> Outcome:
+        """The optimisation of step 3c: all of C replanned, collisions with NC weak."""
+        return self.solve_soft(slots, [a for a in conflict if a not in kept], nc, kept,
+                               self.preferred(conflict, kept))
 
     def preferred(self, conflict: List[Agent], kept: Sequence[Agent]) -> List[Agent]:
         """The agents of C whose plan before the event step 3c prefers (``--keep
@@ -183,19 +190,33 @@ class Steps(Session):
         for a in agents:
             self.commit(a, t, plans[a], replanned=a in chosen)
 
-    def subset(self, t: int, conflict: List[Agent], nc: List[Agent]) -> bool:
-        """Step 3a: a minimum subset S of C whose replanning resolves all conflicts."""
+    def subset(self, t: int, conflict: List[Agent], nc: List[Agent]) -> Optional[Outcome]:
+        """Step 3a: a minimum subset S of C whose replanning resolves all conflicts.
+
+        First, whether replanning all of C does: that is the question the
+        optimisation of step 3c (:meth:`soft`) asks first, core-guided, and
+        its optimum has no collision exactly when the answer is yes.  So that
+        one call answers it: where the answer is no, the optimum is returned
+        for the expansion that follows (``None``: S was found).  A separate
+        satisfiability call before it cost 0.1-0.3 s per round in large
+        Controls (six events of 20 joiners into 100 agents: 43.7 s against
+        37.4 s; README "The method", item 4).
+        """
         slots = self.slots_for(conflict, t)
-        self.parts.activate(slots, nc)
-        full = self.solve([])
-        self.log.add("subset", t, f"step 3a: C={names(conflict)} NC has {len(nc)} agents; "
-                                  f"replanning all of C: {'SAT' if full.sat else 'UNSAT'}",
-                     conflict=tuple(conflict), nc=len(nc), sat=full.sat,
-                     plans=self.snapshot())
-        if not full.sat:
-            if full.sat is None:
+        full = self.soft(slots, conflict, nc)
+        sat = full.sat and not any(self.parts.hits(full, slots))
+        if full.sat and not sat and not full.proven:  # the --expand-budget ran out: no proof, so ask
+            self.parts.activate(slots, nc)
+            sat = self.solve([]).sat
+            if sat is None:
                 raise Stopped()
-            return False
+        self.log.add("subset", t, f"step 3a: C={names(conflict)} NC has {len(nc)} agents; "
+                                  f"replanning all of C: {'SAT' if sat else 'UNSAT'}",
+                     conflict=tuple(conflict), nc=len(nc), sat=sat,
+                     plans=self.snapshot())
+        if not sat:
+            return full
+        self.parts.activate(slots, nc)
         r = self.parts.budget(slots.values())
         chosen: Optional[List[Agent]] = None
         try:
@@ -215,7 +236,7 @@ class Steps(Session):
         self.record.bump("conflict_set", len(conflict))
         self.log.add("chosen", t, f"  S={names(chosen)} (|S|={len(chosen)}) resolves all conflicts",
                      conflict=tuple(conflict), subset=tuple(chosen), k=len(chosen), sat=True)
-        return True
+        return None
 
     def subsets_of_size(self, t: int, slots: Dict[Agent, int], conflict: List[Agent], k: int,
                         r: int) -> Optional[List[Agent]]:
@@ -259,10 +280,14 @@ class Steps(Session):
         history: List[frozenset] = []  # C after each failed step 3a, with its windows
         cycles: Set[frozenset] = set()  # the agents of each cycle so far
         together: Set[Agent] = set()  # the agents of a cycle that recurred: they stay in C
+        ahead: Optional[Outcome] = None  # step 3a's answer that is the next step 3c's optimum
         while True:
-            conflict, done = self.expand(t, conflict, [a for a in everyone if a not in conflict], kept, together)
+            conflict, done = self.expand(t, conflict, [a for a in everyone if a not in conflict], kept,
+                                         together, ahead)
             kept = ()
-            if done or self.subset(t, conflict, [a for a in everyone if a not in conflict]):
+            if not done:
+                ahead = self.subset(t, conflict, [a for a in everyone if a not in conflict])
+            if done or ahead is None:
                 self.settle(t, initial)
                 return
             state = frozenset((a, self.bound_of(a)) for a in conflict)
@@ -278,7 +303,8 @@ class Steps(Session):
                 self.log.add("cycle", t, f"the expansion cycles again: C={names(conflict)}, the agents "
                                          f"that took turns in C, together", conflict=tuple(conflict))
                 history.append(frozenset((a, self.bound_of(a)) for a in conflict))
-                if self.subset(t, conflict, [a for a in everyone if a not in conflict]):
+                ahead = self.subset(t, conflict, [a for a in everyone if a not in conflict])
+                if ahead is None:
                     self.settle(t, initial)
                     return
                 continue
@@ -288,6 +314,7 @@ class Steps(Session):
                 self.replan_all(t, everyone)
                 return
             self.widen("the expansion cycles", t, conflict)
+            ahead = None  # solved in the windows before
 
     def replan_all(self, t: int, initial: List[Agent]) -> None:
         """The baseline: replan every agent present at ``t``."""

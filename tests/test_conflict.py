@@ -386,3 +386,16 @@ def test_figure2_minimal() -> None:
     # and no two existing agents suffice either (the global minimum is three)
     for smaller in subsets(spec.existing, 3):
         assert not feasible(spec, {a: spec.paths[a] for a in spec.existing if a not in smaller})
+
+
+@pytest.mark.parametrize("seed", [46, 58])
+def test_step_3a_asks_directly_when_the_expansion_budget_runs_out(seed: int) -> None:
+    """Step 3a's question "can all of C be replanned?" is answered by step 3c's
+    optimisation; where ``--expand-budget`` stops that before its optimum is
+    proven, a plan with collisions proves nothing, and 3a asks directly (on
+    these seeds with a budget of 1, some such round has a plan without any)."""
+    spec = conflict_spec(seed)
+    res, _code, rounds, _steps = run_recorded(spec.text(), strategy="conflict", slack=None, expand_budget=1)
+    for r in rounds:  # each answer, against the oracle: the NC plans kept, all of C replanned
+        assert r.ok == feasible(spec, {a: r.plans[a] for a in r.nc}), (r.conflict, r.ok)
+    assert check_subset_minimal(spec, rounds, res) is not None

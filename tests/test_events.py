@@ -520,17 +520,23 @@ def test_agents_that_take_turns_in_c_again_after_a_widening_stay_in_c_together()
     steps.step1 = lambda t, initial, nc, kept: False
     steps.settle = lambda t, initial: calls.append(("settle",))
 
-    def expand(t, conflict, nc, kept=(), together=frozenset()):
-        calls.append(("expand", tuple(sorted(a.number for a in conflict)), tuple(sorted(a.number for a in together))))
+    def expand(t, conflict, nc, kept=(), together=frozenset(), ahead=None):
+        calls.append(("expand", tuple(sorted(a.number for a in conflict)), tuple(sorted(a.number for a in together)),
+                      ahead))
         return turns[sum(1 for c in calls if c[0] == "expand") % 2], False
 
-    def subset(t, conflict, nc):
+    def subset(t, conflict, nc):  # no S but for the three together; else step 3c's optimum for this C
         calls.append(("subset", tuple(sorted(a.number for a in conflict))))
-        return len(conflict) == 3
+        return None if len(conflict) == 3 else ("optimum of", calls[-1][1])
 
     steps.expand, steps.subset = expand, subset
     steps.resolve(0, [n[35]])
     assert ("subset", (21, 32, 35)) in calls and calls[-1] == ("settle",)
+    # each expansion takes the optimum that step 3a computed for its C, except
+    # the first one and the one right after the windows grew (the fourth)
+    aheads = [c[3] for c in calls if c[0] == "expand"]
+    assert aheads == [None, ("optimum of", (21, 32)), ("optimum of", (32, 35)), None,
+                      ("optimum of", (32, 35)), ("optimum of", (21, 32))], calls
     widened = [s.text for s in steps.log.of_kind("bound")]
     assert len(widened) == 1 and "the expansion cycles" in widened[0]
     assert any("together" in s.text for s in steps.log.of_kind("cycle"))
