@@ -40,6 +40,14 @@ class OutOfMemory(Stopped):
     """clingo (or Python) ran out of memory: the run stops as for a signal (exit 33)."""
 
 
+#: clasp's core-guided optimisation with its disjoint-core preprocessing
+#: (presumably because most collisions of step 3c are independent of each
+#: other): it cut the crowded room20x20 streams by 27 % (eleven
+#: KRR-SU MAPF_benchmarks streams, 293 s against 214 s side by side, soc
+#: 8,734 against 8,625); elsewhere within 2 % (README "The method", item 3)
+CORE_GUIDED = "usc,oll,disjoint"
+
+
 def out_of_memory(err: BaseException) -> bool:
     """Whether an error is clingo (or Python) running out of memory."""
     return isinstance(err, MemoryError) or any(
@@ -408,7 +416,8 @@ class Grounder(Externals):
 
         ``core``: optimise core-guided (clasp's ``usc``) in this call, which
         proves small optima (collision counts, changed agents) by lower bounds
-        where branch and bound has to refute every better plan.  ``anytime``:
+        where branch and bound has to refute every better plan; with clasp's
+        disjoint-core preprocessing (:data:`CORE_GUIDED`).  ``anytime``:
         a stop (time limit, signal) returns the best model found so far, with
         ``stopped`` set, instead of raising :class:`Stopped`.
         """
@@ -419,7 +428,7 @@ class Grounder(Externals):
         conf.solve_limit = str(budget) if budget else "umax,umax"
         strategy = self.ctl.configuration.solver.opt_strategy
         if core and optimize:
-            self.ctl.configuration.solver.opt_strategy = "usc"
+            self.ctl.configuration.solver.opt_strategy = CORE_GUIDED
         try:
             outcome = self._solve(assumptions, optimize, anytime)
             if core and optimize:
