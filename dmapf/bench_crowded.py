@@ -15,7 +15,7 @@ seed, and cached in ``bench-results/crowded-instances/``):
   every parked robot, so ``enumerate`` tries thousands of subsets; run with
   ``--slack 16``, so that a parked robot may wait in its pocket.
 
-Every strategy runs in its own ``dmapf`` child (:func:`dmapf.bench.run_child`),
+Every strategy runs in its own ``dmapf`` child (:func:`dmapf.bench_runner.run_child`),
 every plan is validated, one CSV line per (row, strategy) is appended
 (resumable: pairs already in the CSV are skipped unless ``--force``).
 ``conflict-paper`` is ``conflict --keep none``, the paper's step 3c.  After
@@ -37,7 +37,8 @@ from dataclasses import dataclass
 from typing import Dict, List, Mapping, Optional, Sequence, Tuple
 
 from dmapf import extras
-from dmapf.bench import _log, append_csv, dmapf_command, provenance, read_csv, run_checked, select_rows, write_csv
+from dmapf.bench import _log
+from dmapf.bench_runner import append_csv, dmapf_command, provenance, read_csv, run_checked, select_rows, write_csv
 
 DATA = os.path.join("..", "shared", "benchmarks")
 WAREHOUSE = ("movingai/warehouse-10-20-10-2-1.map", "movingai/warehouse-10-20-10-2-1-random-1.scen")

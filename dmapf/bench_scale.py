@@ -3,7 +3,7 @@
 Each row imports a MovingAI / Online-MAPF instance (``dmapf-import
 movingai``, cached beside the CSV), runs ``dmapf INSTANCE --out RESULT``
 in its own child process (wall time and peak RSS of the child through
-:func:`dmapf.bench.run_child`, killed ``--limit`` + a grace period after its
+:func:`dmapf.bench_runner.run_child`, killed ``--limit`` + a grace period after its
 start; dmapf itself gets ``--time-limit``), validates the result with
 :func:`dmapf.validate.validate` (same ``--on-goal``/``--horizon`` options)
 and appends one CSV line: per-event time and changed agents (median, max)
@@ -44,8 +44,8 @@ from dataclasses import dataclass
 from typing import Dict, List, Mapping, Optional, Sequence, Tuple
 
 from dmapf import extras
-from dmapf.bench import KILL_GRACE, append_csv, dmapf_command, provenance, read_csv, run_child, select_rows, \
-    checked_result, write_csv
+from dmapf.bench_runner import KILL_GRACE, append_csv, checked_result, dmapf_command, provenance, read_csv, run_child, \
+    select_rows, write_csv
 
 DEFAULT_LIMIT = 600.0
 #: address-space cap of a dmapf child (MB; ``ulimit -v``), so that one row cannot exhaust a shared machine

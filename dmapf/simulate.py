@@ -546,8 +546,8 @@ def summary_lines(s: Summary, config: Config) -> List[str]:
 # -- command line ------------------------------------------------------------------------------
 
 def dmapf_command() -> List[str]:
-    """How to start dmapf: the one :func:`dmapf.bench.dmapf_command` finds (the venv's script)."""
-    from .bench import dmapf_command as find
+    """How to start dmapf: the one :func:`dmapf.bench_runner.dmapf_command` finds (the venv's script)."""
+    from .bench_runner import dmapf_command as find
 
     return find()
 

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from dmapf import allocator
-from dmapf.bench import validate_files
+from dmapf.bench_runner import validate_files
 
 ROOT = Path(__file__).resolve().parent.parent
 ARGV = ["/usr/bin/python3", "-m", "dmapf", "x.lp"]

@@ -14,7 +14,7 @@ from typing import Dict, List
 
 import pytest
 
-from dmapf import bench
+from dmapf import bench, bench_runner
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -68,7 +68,7 @@ def test_spec_is_accepted_by_benchmark_tool_parser(tmp_path: Path) -> None:
     assert "--time-limit 60" in system.cmdline["pre"]
     assert {j.name for j in run.jobs.values()} == {"dmapf-seq", "dmapf-dist"}
     job = run.jobs["dmapf-seq"]
-    assert job.timeout == 60 + bench.KILL_GRACE
+    assert job.timeout == 60 + bench_runner.KILL_GRACE
     assert set(run.projects) == {"table1-seq", "table1-dist"}
     project = run.projects["table1-seq"]
     specs = [rs for per_machine in project.runspecs.values() for rs in per_machine]
@@ -86,8 +86,8 @@ def rows(*ids: str) -> List[bench.Row]:
 
 def test_resume_skips_pairs_in_csv(tmp_path: Path) -> None:
     out = tmp_path / "t.csv"
-    bench.write_csv(str(out), fake_records())
-    existing = bench.read_csv(str(out))
+    bench_runner.write_csv(str(out), fake_records(), bench.COLUMNS)
+    existing = bench_runner.read_csv(str(out))
     assert len(existing) == 7
     todo, keep = bench.plan_runs(rows("20x20-k1", "20x20-k2"), ["conflict", "enumerate", "replan-all"],
                                  existing, force=False)
@@ -98,8 +98,8 @@ def test_resume_skips_pairs_in_csv(tmp_path: Path) -> None:
 
 def test_resume_force_reruns_only_selected(tmp_path: Path) -> None:
     out = tmp_path / "t.csv"
-    bench.write_csv(str(out), fake_records())
-    existing = bench.read_csv(str(out))
+    bench_runner.write_csv(str(out), fake_records(), bench.COLUMNS)
+    existing = bench_runner.read_csv(str(out))
     todo, keep = bench.plan_runs(rows("20x20-k1"), ["conflict", "replan-all"], existing, force=True)
     assert [(r.id, s) for r, s in todo] == [("20x20-k1", "conflict"), ("20x20-k1", "replan-all")]
     kept = {(r["row"], r["strategy"]) for r in keep}
@@ -110,23 +110,23 @@ def test_resume_force_reruns_only_selected(tmp_path: Path) -> None:
 def test_csv_append_and_old_header_rewrite(tmp_path: Path) -> None:
     out = tmp_path / "t.csv"
     out.write_text("row,strategy,time_s\n20x20-k1,conflict,1.5\n")  # an older, narrower CSV
-    existing = bench.read_csv(str(out))
+    existing = bench_runner.read_csv(str(out))
     _todo, keep = bench.plan_runs(rows("20x20-k1"), ["conflict"], existing, force=False)
-    bench.write_csv(str(out), keep)
-    bench.append_csv(str(out), record("20x20-k2", "conflict"))
-    again = bench.read_csv(str(out))
+    bench_runner.write_csv(str(out), keep, bench.COLUMNS)
+    bench_runner.append_csv(str(out), record("20x20-k2", "conflict"), bench.COLUMNS)
+    again = bench_runner.read_csv(str(out))
     assert list(again[0]) == bench.COLUMNS
     assert [(r["row"], r["strategy"], r["time_s"]) for r in again] == [
         ("20x20-k1", "conflict", "1.5"), ("20x20-k2", "conflict", "1.000")]
 
 
 def test_row_selection() -> None:
-    ids = [r.id for r in bench.select_rows(bench.all_rows(), "20x20-*,30x30-k1")]
+    ids = [r.id for r in bench_runner.select_rows(bench.all_rows(), "20x20-*,30x30-k1")]
     assert ids == ["20x20-k1", "20x20-k2", "20x20-k3", "30x30-k1"]
-    assert [r.id for r in bench.select_rows(bench.all_rows(), r"70x70-k[34]")] == ["70x70-k3", "70x70-k4"]
-    assert [r.id for r in bench.select_rows(bench.all_rows(), r"(40|50)x\d+-k1")] == ["40x40-k1", "50x50-k1"]
+    assert [r.id for r in bench_runner.select_rows(bench.all_rows(), r"70x70-k[34]")] == ["70x70-k3", "70x70-k4"]
+    assert [r.id for r in bench_runner.select_rows(bench.all_rows(), r"(40|50)x\d+-k1")] == ["40x40-k1", "50x50-k1"]
     with pytest.raises(SystemExit):
-        bench.select_rows(bench.all_rows(), "nosuchrow")
+        bench_runner.select_rows(bench.all_rows(), "nosuchrow")
     everything = bench.all_rows()
     assert "70x70-k4" in [r.id for r in everything]
     (big,) = [r for r in everything if r.n == 100]
@@ -137,8 +137,8 @@ def test_row_selection() -> None:
 
 def test_report_from_fake_csv(tmp_path: Path) -> None:
     out = tmp_path / "t.csv"
-    bench.write_csv(str(out), fake_records())
-    text = bench.format_report(bench.read_csv(str(out)))
+    bench_runner.write_csv(str(out), fake_records(), bench.COLUMNS)
+    text = bench.format_report(bench_runner.read_csv(str(out)))
     lines = text.splitlines()
     assert bench.PUBLISHED_LABEL in text
     row20 = next(ln for ln in lines if ln.startswith("| 20x20 (28 existing) | 1 |"))
@@ -203,7 +203,7 @@ def test_run_child_measures_the_child_not_the_parent(tmp_path: Path) -> None:
     ballast = bytearray(300 * 1024 * 1024)  # the parent is big ...
     ballast[::4096] = b"x" * len(ballast[::4096])
     code = "import sys; b = bytearray(60 * 1024 * 1024); b[::4096] = b'x' * len(b[::4096]); sys.exit(10)"
-    out = bench.run_child([sys.executable, "-c", code], 30, str(tmp_path / "o"), str(tmp_path / "e"))
+    out = bench_runner.run_child([sys.executable, "-c", code], 30, str(tmp_path / "o"), str(tmp_path / "e"))
     del ballast
     assert out.exit_code == 10 and not out.killed
     assert 60 * 1024 <= out.rss_kb < 200 * 1024  # ... the child's own peak is reported
@@ -216,13 +216,13 @@ def test_run_child_sums_the_tree_of_a_solver_with_a_control_process(tmp_path: Pa
     hold = "b = bytearray(120 * 1024 * 1024); b[::4096] = b'x' * len(b[::4096]); import time; time.sleep(1.5)"
     code = (f"import subprocess, sys; p = subprocess.Popen([sys.executable, '-c', {hold!r}]); {hold}; "
             "p.wait(); sys.exit(10)")
-    out = bench.run_child([sys.executable, "-c", code], 30, str(tmp_path / "o"), str(tmp_path / "e"))
+    out = bench_runner.run_child([sys.executable, "-c", code], 30, str(tmp_path / "o"), str(tmp_path / "e"))
     assert out.exit_code == 10
     assert out.rss_kb >= 200 * 1024
 
 
 def test_run_child_kills_at_the_safety_limit(tmp_path: Path) -> None:
-    out = bench.run_child([sys.executable, "-c", "import time; time.sleep(20)"], 0.5,
+    out = bench_runner.run_child([sys.executable, "-c", "import time; time.sleep(20)"], 0.5,
                           str(tmp_path / "o"), str(tmp_path / "e"))
     assert out.killed and out.exit_code == -9 and out.wall_s < 10
 
@@ -234,7 +234,7 @@ def test_provenance_names_version_commit_limit_and_date() -> None:
 
     import dmapf
 
-    prov = bench.provenance(20)
+    prov = bench_runner.provenance(20)
     assert set(prov) <= set(bench.COLUMNS)
     assert prov["dmapf_version"] == dmapf.__version__ and prov["limit_s"] == "20"
     assert re.fullmatch(r"\d{4}-\d\d-\d\dT\d\d:\d\d:\d\dZ", prov["date"])
@@ -258,10 +258,10 @@ def test_git_commit_is_only_the_checkout_of_dmapf(tmp_path: Path) -> None:
     subprocess.run(["git", *env, "-C", str(repo), "commit", "-q", "-m", "c"], check=True)
     head = subprocess.run(["git", "-C", str(repo), "rev-parse", "--short=12", "HEAD"], capture_output=True,
                           text=True, check=True).stdout.strip()
-    assert bench.git_commit(str(repo)) == head
-    assert bench.git_commit(str(inner)) == (bench.installed_commit() or "unknown")
+    assert bench_runner.git_commit(str(repo)) == head
+    assert bench_runner.git_commit(str(inner)) == (bench_runner.installed_commit() or "unknown")
     (repo / "f").write_text("y")
-    assert bench.git_commit(str(repo)) == head + "+dirty"
+    assert bench_runner.git_commit(str(repo)) == head + "+dirty"
 
 
 def test_csv_readers_understand_the_provenance(tmp_path: Path) -> None:
@@ -270,8 +270,8 @@ def test_csv_readers_understand_the_provenance(tmp_path: Path) -> None:
                    date="2026-01-02T00:00:00Z"),
             record("20x20-k2", "conflict", dmapf_version="0.1.0", git_commit="abc", limit_s="20",
                    date="2026-01-01T00:00:00Z")]
-    bench.write_csv(str(out), recs)
-    again = bench.read_csv(str(out))
+    bench_runner.write_csv(str(out), recs, bench.COLUMNS)
+    again = bench_runner.read_csv(str(out))
     assert bench.record_limit(again) == 20.0
     assert bench.provenance_note(again) == ("measured with dmapf 0.1.0 (commit abc), limit 20 s, "
                                             "2026-01-01T00:00:00Z .. 2026-01-02T00:00:00Z\n")
@@ -282,7 +282,7 @@ def test_csv_readers_understand_the_provenance(tmp_path: Path) -> None:
 def test_quick_run_refuses_the_full_runs_csv(tmp_path: Path) -> None:
     """--quick (limit 20 s) never adds its rows to a CSV of the full sweep (limit 120 s)."""
     full = tmp_path / "table1.csv"
-    bench.write_csv(str(full), [record("40x40-k1", "conflict", limit_s="120")])
+    bench_runner.write_csv(str(full), [record("40x40-k1", "conflict", limit_s="120")], bench.COLUMNS)
     before = full.read_text()
     with pytest.raises(SystemExit) as done:
         bench.main(["run", "--quick", "--out", str(full), "--strategies", "conflict"])

@@ -17,7 +17,7 @@ from typing import Dict, List, Optional
 import pytest
 
 from dmapf import bench_scale
-from dmapf.bench import validate_files
+from dmapf.bench_runner import validate_files
 
 SHARED = Path(__file__).resolve().parents[2] / "shared" / "benchmarks"
 needs_shared = pytest.mark.skipif(not SHARED.is_dir(), reason="../shared/benchmarks not present (user clone)")

@@ -132,5 +132,5 @@ def test_install_from_a_git_url_records_its_commit(tmp_path: Path) -> None:
     proc = run([str(bin_dir / "dmapf"), "figure2.lp", "--out", "result.lp"], tmp_path)
     assert proc.returncode in (SOLVED, OPTIMAL), proc.stderr
     assert validate(load([str(tmp_path / "figure2.lp")]), read(str(tmp_path / "result.lp"))) == []
-    commit = run([str(bin_dir / "python"), "-c", "from dmapf import bench; print(bench.git_commit())"], tmp_path)
+    commit = run([str(bin_dir / "python"), "-c", "from dmapf import bench_runner; print(bench_runner.git_commit())"], tmp_path)
     assert commit.stdout.strip() == head, commit.stderr

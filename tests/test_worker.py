@@ -238,7 +238,7 @@ def test_a_signal_to_an_online_run_with_children_stops_it_and_them(group: bool, 
     the run with exit 1 and a valid result, and no child outlives it."""
     import subprocess
     from conftest import BIN, ROOT
-    from dmapf.bench import _descendants
+    from dmapf.bench_runner import _descendants
     from dmapf.instance import load
     from dmapf.result import read
     from dmapf.validate import validate
