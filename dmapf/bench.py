@@ -20,12 +20,10 @@ k new corner agents, M = 2(n-1)) plus one beyond the paper: 100x100 with
 from __future__ import annotations
 
 import argparse
-import csv
 import math
 import os
 import platform
 import re
-import subprocess
 import sys
 import tempfile
 import time
@@ -191,7 +189,7 @@ def run_strategy(row: Row, instance: str, strategy: str, limit: float, workdir: 
     return rec
 
 
-# -- the CSV ------------------------------------------------------------------------
+# -- which runs are left -----------------------------------------------------------
 
 def plan_runs(rows: Sequence[Row], strategies: Sequence[str], existing: Sequence[Mapping[str, str]],
               force: bool) -> Tuple[List[Tuple[Row, str]], List[Dict[str, str]]]:

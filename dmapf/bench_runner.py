@@ -117,8 +117,7 @@ def dmapf_command() -> List[str]:
     found = shutil.which("dmapf")
     if found:
         return [found]
-    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    return [sys.executable, "-c", f"import sys; sys.path.insert(0, {root!r}); from dmapf.__main__ import main; main()"]
+    return [sys.executable, "-c", f"import sys; sys.path.insert(0, {ROOT!r}); from dmapf.__main__ import main; main()"]
 
 
 def strategy_available(cmd: Sequence[str], strategy: str) -> bool:
