@@ -14,6 +14,9 @@
 % Output (internal to the encodings):
 %   node(V)         V is a vertex of the graph
 %   adj(U,V)        one step leads from U to V (U != V)
+%   lattice         a grid without edge/2 facts: the neighbours of (X,Y)
+%                   are (X+-1,Y) and (X,Y+-1), read by arithmetic
+%   graph           otherwise: the neighbours are read from adj/2
 % Externals:
 %   soft            true in the expansion step: collisions with fixed plans
 %                   become weak constraints instead of hard ones
@@ -36,6 +39,8 @@ adj((X,Y),(X-1,Y)) :- node((X,Y)), node((X-1,Y)), grid(_,_).
 adj((X,Y),(X,Y+1)) :- node((X,Y)), node((X,Y+1)), grid(_,_).
 adj((X,Y),(X,Y-1)) :- node((X,Y)), node((X,Y-1)), grid(_,_).
 adj(U,V)     :- edge(U,V), node(U), node(V), U != V.
+lattice      :- grid(_,_), not edge(_,_).
+graph        :- not lattice.
 
 % --- externals ------------------------------------------------------------
 #external soft.

@@ -543,16 +543,19 @@ def test_agents_that_take_turns_in_c_again_after_a_widening_stay_in_c_together()
 
 
 #: eight agents planned at t=0 on a 6x6 grid, four more join at t=3; of the
-#: agents the event changes, the settle step gives agent 6 its plan back
+#: agents the event changes, the settle step gives agent 8 its plan back
+#: (found by a search over random tasks, seed 20: which agent gets back
+#: depends on the plans the solver finds, so a change of the encodings may
+#: need another instance)
 SETTLE_BACK_TEAM = """grid(6,6). makespan(11).
-agent(1). start(1,(1,1)). goal(1,(1,2)).   agent(2). start(2,(0,3)). goal(2,(3,4)).
-agent(3). start(3,(0,5)). goal(3,(2,1)).   agent(4). start(4,(2,5)). goal(4,(2,4)).
-agent(5). start(5,(3,1)). goal(5,(0,5)).   agent(6). start(6,(3,2)). goal(6,(0,3)).
-agent(7). start(7,(3,3)). goal(7,(3,0)).   agent(8). start(8,(1,4)). goal(8,(4,3)).
+agent(1). start(1,(1,3)). goal(1,(5,0)).   agent(2). start(2,(2,4)). goal(2,(4,4)).
+agent(3). start(3,(1,0)). goal(3,(4,2)).   agent(4). start(4,(3,2)). goal(4,(2,1)).
+agent(5). start(5,(1,4)). goal(5,(2,0)).   agent(6). start(6,(0,0)). goal(6,(1,4)).
+agent(7). start(7,(2,1)). goal(7,(3,2)).   agent(8). start(8,(4,5)). goal(8,(3,3)).
 """
 SETTLE_BACK = SETTLE_BACK_TEAM + """
-agent(9). start(9,(2,3)). goal(9,(0,1)).    agent(10). start(10,(4,4)). goal(10,(1,5)).
-agent(11). start(11,(5,0)). goal(11,(3,5)). agent(12). start(12,(0,1)). goal(12,(5,2)).
+agent(9). start(9,(0,2)). goal(9,(5,5)).    agent(10). start(10,(0,3)). goal(10,(4,3)).
+agent(11). start(11,(0,4)). goal(11,(5,2)). agent(12). start(12,(5,1)). goal(12,(0,2)).
 join(9,3). join(10,3). join(11,3). join(12,3).
 """
 
@@ -564,10 +567,10 @@ def test_settle_gives_plans_back_then_minimises_the_sum_of_costs() -> None:
     log = EventLog()
     res, _code = solve_and_validate(SETTLE_BACK, log=log)
     back = [s for s in log.of_kind("settle") if s.time == 3 and s.subset]
-    assert [s.subset for s in back] == [(Number(6),)]
+    assert [s.subset for s in back] == [(Number(8),)]
     team, _code = solve_and_validate(SETTLE_BACK_TEAM)  # the plans before the event
-    assert {t: v for t, v in res.plans[Number(6)].items() if t >= 3} == \
-        {t: v for t, v in team.plans[Number(6)].items() if t >= 3}
+    assert {t: v for t, v in res.plans[Number(8)].items() if t >= 3} == \
+        {t: v for t, v in team.plans[Number(8)].items() if t >= 3}
     after = log.steps[log.steps.index(back[0]) + 1]
     assert after.kind == "soc" and after.time == 3 and "optimal" in after.text
 

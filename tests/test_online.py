@@ -66,8 +66,9 @@ def test_json_answers_carry_only_what_changed() -> None:
 
 def test_json_errors_name_the_line_and_change_nothing() -> None:
     bad = 'agent(3). start(3,(4,4) goal(3,(0,0)). join(3,4).'
+    # (0,4) is two steps or more from every cell agent 2 can reach from (4,4) by t=5
     lines = [batch(3, JOIN2), batch(4, bad), "not json\n", batch(5, "delay(1,5,2). delay(9,5,1)."),
-             batch(6, "position(2,(4,2),6)."), batch(2, "block((2,2),2)."), batch(7, "block((2,2),8).")]
+             batch(6, "position(2,(0,4),6)."), batch(2, "block((2,2),2)."), batch(7, "block((2,2),8).")]
     _code, out = session(lines)
     replies = [json.loads(line) for line in out]
     errors = [r for r in replies if not r["ok"]]
@@ -75,7 +76,7 @@ def test_json_errors_name_the_line_and_change_nothing() -> None:
     assert all(r["state"] == "unchanged" for r in errors)
     assert errors[0]["error"].startswith("batch: cannot parse: batch:1:") and errors[0]["input"] == lines[1].strip()
     assert errors[2]["error"] == "delay(9,5,1): unknown agent 9"
-    assert errors[3]["error"].startswith("position(2,(4,2),6): (4,2) is not one step from")
+    assert errors[3]["error"].startswith("position(2,(0,4),6): (0,4) is not one step from")
     assert errors[4]["error"] == "block((2,2),2): time 2 is before the last event time 3"
     assert errors[5]["error"] == "the batch is at t=7, but it has events at t=8"
     # nothing of the refused batches happened: a valid delay afterwards still works
