@@ -321,6 +321,8 @@ class Session:
                 best = self.solve(assume, optimize=True, budget=self.opts.expand_budget)
             if best.sat is None:
                 best = self.solve(assume)
+                # a plan, not an optimum: its collisions prove nothing (step 3a then asks directly)
+                best.proven = best.proven and not best.sat
             if best.sat is False:  # which agents' windows are too tight: the slots of a core
                 best.core = self.smaller_core(assume, list(slots.values()))
             return best
