@@ -93,22 +93,58 @@ SLOT_LINKS = ("prev", "xprev", "hprev", "hxprev")
 HOLD_LINKS = ("hold_prev", "hold_xprev", "hold_sprev", "hold_sxprev")
 
 
+def crossing_steps(lo: int, hi: int, ends: List[Tuple[int, int]], first: int, last: int) -> List[Tuple[int, int]]:
+    """The steps at which a part may cross an edge {U,W} named by U (its smaller end).
+
+    The part may be at U at ``lo..hi`` and at each such W at the interval in
+    ``ends``; it crosses at T from U at T-1 to W at T, or the reverse, within
+    ``first+1..last``.  Merged, in order.
+    """
+    spans = sorted((max(a, first + 1), min(b, last)) for lw, hw in ends
+                   for a, b in ((max(lo + 1, lw), min(hi + 1, hw)), (max(lw + 1, lo), min(hw + 1, hi))))
+    merged: List[Tuple[int, int]] = []
+    for a, b in spans:
+        if a > b:
+            continue
+        if merged and a <= merged[-1][1] + 1:
+            merged[-1] = (merged[-1][0], max(merged[-1][1], b))
+        else:
+            merged.append((a, b))
+    return merged
+
+
 def links(lines: List[str], ident: int, sv: str, lo: int, hi: int, first: int, last: int,
           own: Chains, other: Chains, names: Tuple[str, str, str, str], since: int) -> None:
-    """Append the chain-link facts of part ``ident``, which may be at vertex ``sv`` at ``lo..hi``.
+    """Append the chain-link facts of plan version ``ident``, which is at vertex ``sv`` at ``lo..hi``.
 
-    The part joins its own chains and looks up the latest elements of the
-    other kind's; a crossing of an edge {v,w} at T needs v at T-1 or T, so
-    crossings cover ``lo..hi+1`` within ``first+1..last``.
+    It joins its own chains and looks up the latest elements of the other
+    kind's; a crossing of an edge {v,w} at T needs v at T-1 or T, so
+    crossings cover ``lo..hi+1`` within ``first+1..last``.  (Filing only
+    the steps where the version moves made KRR-SU's crowded 20x20_v4
+    Instance 4 stop at 60 s: README "Where a run's time goes inside clingo".)
     """
-    prev, xprev, oprev, oxprev = names
+    vertex_links(lines, ident, sv, lo, hi, own, other, names, since)
+    xlo, xhi = max(lo, first + 1), min(hi + 1, last)
+    if xlo <= xhi:
+        cross_links(lines, ident, sv, xlo, xhi, own, other, names, since)
+
+
+def vertex_links(lines: List[str], ident: int, sv: str, lo: int, hi: int, own: Chains, other: Chains,
+                 names: Tuple[str, str, str, str], since: int) -> None:
+    """The vertex-chain links of part ``ident`` at ``sv`` over ``lo..hi``."""
+    prev, _xprev, oprev, _oxprev = names
     for a, b, q in link(own.vertex, sv, lo, hi, ident, since, own.gone):
         lines.append(f"{prev}({ident},{sv},{a},{b},{q}).")
     for a, b, q in lookup(other.vertex, sv, lo, hi, other.gone):
         lines.append(f"{oprev}({ident},{sv},{a},{b},{q}).")
-    xlo, xhi = max(lo, first + 1), min(hi + 1, last)
-    if xlo <= xhi:
-        for a, b, q in link(own.cross, sv, xlo, xhi, ident, since, own.gone):
-            lines.append(f"{xprev}({ident},{sv},{a},{b},{q}).")
-        for a, b, q in lookup(other.cross, sv, xlo, xhi, other.gone):
-            lines.append(f"{oxprev}({ident},{sv},{a},{b},{q}).")
+
+
+def cross_links(lines: List[str], ident: int, su: str, lo: int, hi: int, own: Chains, other: Chains,
+                names: Tuple[str, str, str, str], since: int) -> None:
+    """The crossing-chain links of part ``ident`` for the edges named by ``su``
+    (their smaller end) at the steps ``lo..hi``."""
+    _prev, xprev, _oprev, oxprev = names
+    for a, b, q in link(own.cross, su, lo, hi, ident, since, own.gone):
+        lines.append(f"{xprev}({ident},{su},{a},{b},{q}).")
+    for a, b, q in lookup(other.cross, su, lo, hi, other.gone):
+        lines.append(f"{oxprev}({ident},{su},{a},{b},{q}).")

@@ -30,6 +30,8 @@
 %   prev(P,V,Lo,Hi,Q)        for T in Lo..Hi, Q is the latest earlier slot
 %                            that may be at V at T
 %   xprev(P,U,Lo,Hi,Q)       the same for crossing an edge {U,V}, U < V
+%                            (only at the steps T where P's window has U
+%                            at T-1 and V at T, or V at T-1 and U at T)
 %   hprev(P,V,Lo,Hi,J)       the latest plan version at V at T
 %   hxprev(P,U,Lo,Hi,J)      the latest plan version crossing {U,V} at T
 %   hold(J,V,T)              plan version J is at V at T

@@ -98,28 +98,50 @@ def _stays(cells: Sequence[Tuple[int, Tuple[int, int]]]) -> Dict[Tuple[int, int]
     return out
 
 
-def _intervals(part: Part):
-    """(kind, id, {v: [(lo,hi)]}, {v: [(xlo,xhi)]}) of a slot or a plan version.
+def _runs(steps: Sequence[int]) -> List[Tuple[int, int]]:
+    """Sorted steps as maximal intervals."""
+    out: List[Tuple[int, int]] = []
+    for t in sorted(steps):
+        if out and out[-1][1] == t - 1:
+            out[-1] = (out[-1][0], t)
+        else:
+            out.append((t, t))
+    return out
 
-    A crossing of edge {U,V} at step T is filed under U at T; a part that
-    may be at U at lo..hi may cross from or into U at max(lo,first+1)..
-    min(hi+1,last).
+
+def _intervals(part: Part):
+    """(kind, id, {v: [(lo,hi)]}, {u: [(xlo,xhi)]}) of a slot or a plan version.
+
+    A crossing of edge {U,W} at step T is filed under U, its smaller end (on
+    a grid W is (x+1,y) or (x,y+1)).  A slot may cross it at T where its
+    window has U at T-1 and W at T, or W at T-1 and U at T (T within
+    t0+1..te); a plan version at U at lo..hi may cross from or into U at
+    max(lo,first+1)..min(hi+1,last).
     """
-    if part[0] == "slot":
-        _kind, p, _agent, t0, te, _goal, window = part
-        vert = {v: [iv] for v, iv in window.items()}
-        first, last = t0, te
-    else:
+    if part[0] == "hold":
         _kind, p, cells = part
-        vert = _stays(list(enumerate(cells)) if not isinstance(cells, dict) else list(cells.items()))
-        first, last = 0, len(cells) - 1
+        items = list(enumerate(cells)) if not isinstance(cells, dict) else list(cells.items())
+        vert = _stays(items)
+        first, last = min(t for t, _v in items), max(t for t, _v in items)
+        cross: Dict[Tuple[int, int], List[Tuple[int, int]]] = {}
+        for v, ivs in vert.items():
+            for lo, hi in ivs:
+                xlo, xhi = max(lo, first + 1), min(hi + 1, last)
+                if xlo <= xhi:
+                    cross.setdefault(v, []).append((xlo, xhi))
+        return "hold", p, vert, cross
+    _kind, p, _agent, t0, te, _goal, window = part
     cross = {}
-    for v, ivs in vert.items():
-        for lo, hi in ivs:
-            xlo, xhi = max(lo, first + 1), min(hi + 1, last)
-            if xlo <= xhi:
-                cross.setdefault(v, []).append((xlo, xhi))
-    return part[0], p, vert, cross
+    for (x, y), (lo, hi) in window.items():
+        steps = set()
+        for w in ((x + 1, y), (x, y + 1)):
+            if w in window:
+                lw, hw = window[w]
+                steps |= {t for t in range(t0 + 1, te + 1)
+                          if (lo <= t - 1 <= hi and lw <= t <= hw) or (lw <= t - 1 <= hw and lo <= t <= hi)}
+        if steps:
+            cross[(x, y)] = _runs(sorted(steps))
+    return "slot", p, {v: [iv] for v, iv in window.items()}, cross
 
 
 def chain_facts(parts: Sequence[Part]) -> str:

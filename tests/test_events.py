@@ -373,14 +373,15 @@ def test_expansion_on_a_graph_with_integer_vertices() -> None:
 
 def test_batches_start_wider_for_good_once_two_in_a_row_widened() -> None:
     """The initial team (8x8, 15 % obstacles, 30 agents, batches of 4 in the
-    instance's order): the
-    sixth and seventh batches widen windows, so the eighth starts one bound
-    wider (its log line says so) and the plans stay valid; a batch before two
-    widening ones in a row starts at the first bound.  A joiner's event after
-    the team starts at that bound too, and its log line says so."""
+    instance's order; seed 7): two batches in a row widen windows, so the
+    later ones start one bound wider (their log lines say so) and the plans
+    stay valid; a batch before two widening ones in a row starts at the first
+    bound.  A joiner's event after the team starts at that bound too, and its
+    log line says so.  (Which batches widen depends on the plans the solver
+    finds: a change of the encodings may need another seed.)"""
     from dmapf import generate
     from dmapf.report import EventLog
-    text = generate.plain(8, 30, seed=1, density=0.15)
+    text = generate.plain(8, 30, seed=7, density=0.15)
     log = EventLog()
     solve_and_validate(text, batch=4, order="given", log=log)
     batches = log.of_kind("batch")
@@ -543,19 +544,19 @@ def test_agents_that_take_turns_in_c_again_after_a_widening_stay_in_c_together()
 
 
 #: eight agents planned at t=0 on a 6x6 grid, four more join at t=3; of the
-#: agents the event changes, the settle step gives agent 8 its plan back
-#: (found by a search over random tasks, seed 20: which agent gets back
+#: agents the event changes, the settle step gives agent 4 its plan back
+#: (found by a search over random tasks, seed 26: which agent gets back
 #: depends on the plans the solver finds, so a change of the encodings may
 #: need another instance)
 SETTLE_BACK_TEAM = """grid(6,6). makespan(11).
-agent(1). start(1,(1,3)). goal(1,(5,0)).   agent(2). start(2,(2,4)). goal(2,(4,4)).
-agent(3). start(3,(1,0)). goal(3,(4,2)).   agent(4). start(4,(3,2)). goal(4,(2,1)).
-agent(5). start(5,(1,4)). goal(5,(2,0)).   agent(6). start(6,(0,0)). goal(6,(1,4)).
-agent(7). start(7,(2,1)). goal(7,(3,2)).   agent(8). start(8,(4,5)). goal(8,(3,3)).
+agent(1). start(1,(2,0)). goal(1,(5,2)).   agent(2). start(2,(2,1)). goal(2,(1,4)).
+agent(3). start(3,(4,3)). goal(3,(4,3)).   agent(4). start(4,(0,3)). goal(4,(2,3)).
+agent(5). start(5,(1,2)). goal(5,(4,2)).   agent(6). start(6,(4,0)). goal(6,(3,4)).
+agent(7). start(7,(5,0)). goal(7,(5,3)).   agent(8). start(8,(2,3)). goal(8,(1,0)).
 """
 SETTLE_BACK = SETTLE_BACK_TEAM + """
-agent(9). start(9,(0,2)). goal(9,(5,5)).    agent(10). start(10,(0,3)). goal(10,(4,3)).
-agent(11). start(11,(0,4)). goal(11,(5,2)). agent(12). start(12,(5,1)). goal(12,(0,2)).
+agent(9). start(9,(0,1)). goal(9,(4,1)).    agent(10). start(10,(3,5)). goal(10,(5,0)).
+agent(11). start(11,(3,3)). goal(11,(0,0)). agent(12). start(12,(3,1)). goal(12,(3,3)).
 join(9,3). join(10,3). join(11,3). join(12,3).
 """
 
@@ -567,10 +568,10 @@ def test_settle_gives_plans_back_then_minimises_the_sum_of_costs() -> None:
     log = EventLog()
     res, _code = solve_and_validate(SETTLE_BACK, log=log)
     back = [s for s in log.of_kind("settle") if s.time == 3 and s.subset]
-    assert [s.subset for s in back] == [(Number(8),)]
+    assert [s.subset for s in back] == [(Number(4),)]
     team, _code = solve_and_validate(SETTLE_BACK_TEAM)  # the plans before the event
-    assert {t: v for t, v in res.plans[Number(8)].items() if t >= 3} == \
-        {t: v for t, v in team.plans[Number(8)].items() if t >= 3}
+    assert {t: v for t, v in res.plans[Number(4)].items() if t >= 3} == \
+        {t: v for t, v in team.plans[Number(4)].items() if t >= 3}
     after = log.steps[log.steps.index(back[0]) + 1]
     assert after.kind == "soc" and after.time == 3 and "optimal" in after.text
 
