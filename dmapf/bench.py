@@ -32,7 +32,7 @@ from dataclasses import dataclass
 from typing import Dict, Iterable, List, Mapping, Optional, Sequence, Tuple
 
 from dmapf import __version__, extras
-from dmapf.bench_runner import KILL_GRACE, append_csv, dmapf_command, provenance, read_csv, run_checked, \
+from dmapf.bench_runner import KILL_GRACE, append_csv, dmapf_command, progress, provenance, read_csv, run_checked, \
     select_rows, strategy_available, write_csv
 
 # -- the sweep ----------------------------------------------------------------
@@ -635,7 +635,8 @@ def runscript_xml(instances: str, strategies: Sequence[str], limit: float, outpu
 # -- the command line --------------------------------------------------------------------------
 
 def _log(message: str) -> None:
-    print(f"[dmapf-bench {time.strftime('%H:%M:%S')}] {message}", file=sys.stderr, flush=True)
+    """A progress line on stderr."""
+    progress("dmapf-bench", message)
 
 
 def run_settings(ns: argparse.Namespace) -> Tuple[List[Row], List[str], float, List[str]]:

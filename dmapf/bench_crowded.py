@@ -37,8 +37,8 @@ from dataclasses import dataclass
 from typing import Dict, List, Mapping, Optional, Sequence, Tuple
 
 from dmapf import extras
-from dmapf.bench import _log
-from dmapf.bench_runner import append_csv, dmapf_command, provenance, read_csv, run_checked, select_rows, write_csv
+from dmapf.bench_runner import (append_csv, dmapf_command, progress, provenance, read_csv, run_checked, select_rows,
+                                write_csv)
 
 DATA = os.path.join("..", "shared", "benchmarks")
 WAREHOUSE = ("movingai/warehouse-10-20-10-2-1.map", "movingai/warehouse-10-20-10-2-1-random-1.scen")
@@ -77,6 +77,12 @@ class Row:
         """The rows a median is taken over (one family, size and team)."""
         return self.id.rsplit("-s", 1)[0]
 
+
+
+
+def _log(message: str) -> None:
+    """A progress line on stderr."""
+    progress("dmapf-bench-crowded", message)
 
 def all_rows() -> List[Row]:
     """Every row, in table order."""

@@ -32,6 +32,11 @@ R = TypeVar("R")
 
 # -- rows --------------------------------------------------------------------------
 
+def progress(tool: str, message: str) -> None:
+    """A benchmark's progress line on stderr, stamped with its command's name and the time."""
+    print(f"[{tool} {time.strftime('%H:%M:%S')}] {message}", file=sys.stderr, flush=True)
+
+
 def select_rows(rows: Sequence[R], spec: Optional[str]) -> List[R]:
     """The rows (anything with an ``id``) matching any comma-separated glob or
     regex of ``spec`` (all if empty)."""

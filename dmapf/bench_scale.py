@@ -39,13 +39,12 @@ import statistics
 import subprocess
 import sys
 import tempfile
-import time
 from dataclasses import dataclass
 from typing import Dict, List, Mapping, Optional, Sequence, Tuple
 
 from dmapf import extras
-from dmapf.bench_runner import KILL_GRACE, append_csv, checked_result, dmapf_command, provenance, read_csv, run_child, \
-    select_rows, write_csv
+from dmapf.bench_runner import KILL_GRACE, append_csv, checked_result, dmapf_command, progress, provenance, read_csv, \
+    run_child, select_rows, write_csv
 
 DEFAULT_LIMIT = 600.0
 #: address-space cap of a dmapf child (MB; ``ulimit -v``), so that one row cannot exhaust a shared machine
@@ -331,7 +330,7 @@ def add_ratio(rec: Dict[str, str]) -> None:
 
 def _log(message: str) -> None:
     """A progress line on stderr."""
-    print(f"[dmapf-bench-scale {time.strftime('%H:%M:%S')}] {message}", file=sys.stderr, flush=True)
+    progress("dmapf-bench-scale", message)
 
 
 def run_row(row: ScaleRow, data: str, limit: float, out_dir: str, cmd: Sequence[str],
