@@ -335,7 +335,7 @@ def parser() -> argparse.ArgumentParser:
 def main(argv: Optional[Sequence[str]] = None) -> None:
     """``dmapf-bench-crowded``."""
     ns = parser().parse_args(argv)
-    rows = select_rows(all_rows(), ns.rows)  # type: ignore[arg-type]
+    rows = select_rows(all_rows(), ns.rows, "dmapf-bench-crowded")  # type: ignore[arg-type]
     strategies = [s for s in ns.strategies.split(",") if s]
     unknown = [s for s in strategies if s not in STRATEGIES]
     if unknown:

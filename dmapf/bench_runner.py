@@ -37,9 +37,9 @@ def progress(tool: str, message: str) -> None:
     print(f"[{tool} {time.strftime('%H:%M:%S')}] {message}", file=sys.stderr, flush=True)
 
 
-def select_rows(rows: Sequence[R], spec: Optional[str]) -> List[R]:
+def select_rows(rows: Sequence[R], spec: Optional[str], tool: str = "dmapf-bench") -> List[R]:
     """The rows (anything with an ``id``) matching any comma-separated glob or
-    regex of ``spec`` (all if empty)."""
+    regex of ``spec`` (all if empty); a pattern that matches none ends ``tool``."""
     if not spec:
         return list(rows)
     patterns = [p.strip() for p in spec.split(",") if p.strip()]
@@ -52,7 +52,7 @@ def select_rows(rows: Sequence[R], spec: Optional[str]) -> List[R]:
     unmatched = [p for p in patterns
                  if not any(fnmatch.fnmatchcase(r.id, p) or _regex_match(p, r.id) for r in rows)]
     if unmatched:
-        raise SystemExit(f"dmapf-bench: no row matches {', '.join(unmatched)} "
+        raise SystemExit(f"{tool}: no row matches {', '.join(unmatched)} "
                          f"(rows: {', '.join(r.id for r in rows)})")
     return chosen
 

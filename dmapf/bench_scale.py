@@ -128,7 +128,8 @@ def choose_rows(spec: Optional[str]) -> List[ScaleRow]:
     if not spec:
         return [r for r in all_rows() if not r.hidden]
     tiny = any(p.strip().startswith("tiny") for p in spec.split(","))
-    return [r for r in select_rows(all_rows(), spec) if tiny or not r.hidden]  # type: ignore[arg-type]
+    chosen = select_rows(all_rows(), spec, "dmapf-bench-scale")
+    return [r for r in chosen if tiny or not r.hidden]  # type: ignore[attr-defined]
 
 
 def data_problem(data: str, rows: Sequence[ScaleRow]) -> Optional[str]:
