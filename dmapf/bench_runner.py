@@ -30,12 +30,14 @@ KILL_GRACE = 30.0
 R = TypeVar("R")
 
 
-# -- rows --------------------------------------------------------------------------
+# -- progress ----------------------------------------------------------------------
 
 def progress(tool: str, message: str) -> None:
     """A benchmark's progress line on stderr, stamped with its command's name and the time."""
     print(f"[{tool} {time.strftime('%H:%M:%S')}] {message}", file=sys.stderr, flush=True)
 
+
+# -- rows --------------------------------------------------------------------------
 
 def select_rows(rows: Sequence[R], spec: Optional[str], tool: str = "dmapf-bench") -> List[R]:
     """The rows (anything with an ``id``) matching any comma-separated glob or

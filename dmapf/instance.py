@@ -92,6 +92,18 @@ class Instance:
         g = self.graph()
         return {v: [g.verts[j] for j in g.pred[i]] for i, v in enumerate(g.verts)}
 
+    def larger_successors(self, v: Vertex) -> List[Vertex]:
+        """The successors W of ``v`` with v < W in clingo's term order: the edges
+        {v,W} that encodings/conflict.lp files under ``v`` (``adj(U,V), U < V``; cached)."""
+        table = getattr(self, "_larger", None)
+        if table is None:
+            table = {}
+            object.__setattr__(self, "_larger", table)
+        up = table.get(v)
+        if up is None:
+            up = table[v] = [w for w in self.adj.get(v, ()) if v < w]
+        return up
+
     def has_edge(self, u: Vertex, v: Vertex) -> bool:
         """Whether ``u -> v`` is an edge."""
         edges = getattr(self, "_edges", None)

@@ -82,7 +82,6 @@ class Parts:
         self.now = epoch
         self._str: Dict[Symbol, str] = {}
         self._vertex: Dict[str, Symbol] = {}
-        self._up: Dict[Symbol, List[Symbol]] = {}
         #: positions of released slots and cells of dropped plan versions: what
         #: every later solve call still carries (clasp never frees variables)
         self.dead = 0
@@ -181,25 +180,17 @@ class Parts:
                 lines.append(f"vanish({p}).")
         # a slot may start after the event time (a joiner waiting to enter):
         # the chains keep what earlier slots of this event may still join
-        since = min(t0, self.now - e)
+        since, larger = min(t0, self.now - e), self.state.inst.larger_successors
         for v, (lo, hi) in cells.items():
             sv = s(v)
             lines.append(f"reach({p},{sv},{lo - e},{hi - e}).")
             chains.vertex_links(lines, p, sv, lo - e, hi - e, self.slot_chains, self.hold_chains,
                                 chains.SLOT_LINKS, since)
             # its crossings, by the edges' smaller end: only where the other end is in the window then
-            ends = [(cells[w][0] - e, cells[w][1] - e) for w in self._larger(v) if w in cells]
+            ends = [(cells[w][0] - e, cells[w][1] - e) for w in larger(v) if w in cells]
             for a, b in chains.crossing_steps(lo - e, hi - e, ends, t0, te):
                 chains.cross_links(lines, p, sv, a, b, self.slot_chains, self.hold_chains, chains.SLOT_LINKS, since)
         return "\n".join(lines)
-
-    def _larger(self, v: Symbol) -> List[Symbol]:
-        """The successors W of ``v`` with v < W in clingo's term order (conflict.lp's
-        ``adj(U,V), U < V``): the edges that ``v`` names (cached)."""
-        up = self._up.get(v)
-        if up is None:
-            up = self._up[v] = [w for w in self.state.inst.adj.get(v, ()) if v < w]
-        return up
 
     # -- plan versions -----------------------------------------------------------
     def _new_hold(self, agent: Agent, cells: Cells) -> int:
