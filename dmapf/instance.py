@@ -64,6 +64,8 @@ class Instance:
     positions: List[Tuple[Agent, Vertex, int]] = field(default_factory=list)
     grid: Optional[Tuple[int, int]] = None
     obstacles: Set[Vertex] = field(default_factory=set)
+    #: the first vertex/1 or edge/2 fact (a grid/2 instance may have none)
+    graph_fact: Optional[Symbol] = None
     sha256: str = ""
     #: every fact as read, with the file and line it came from (if known)
     origin: Dict[Symbol, str] = field(default_factory=dict)
@@ -372,6 +374,8 @@ def _graph_fact(inst: Instance, fact: Symbol, vertex_set: Dict[Vertex, None],
                 edges: List[Tuple[Vertex, Vertex]]) -> None:
     """vertex/1, edge/2, grid/2, obstacle/1, makespan/1."""
     name, args = fact.name, fact.arguments
+    if name in ("vertex", "edge") and inst.graph_fact is None:
+        inst.graph_fact = fact
     if name == "vertex":
         vertex_set[args[0]] = None
     elif name == "edge":

@@ -14,8 +14,9 @@
 % Output (internal to the encodings):
 %   node(V)         V is a vertex of the graph
 %   adj(U,V)        one step leads from U to V (U != V)
-%   lattice         a grid without edge/2 facts: the neighbours of (X,Y)
-%                   are (X+-1,Y) and (X,Y+-1), read by arithmetic
+%   lattice         a grid: the neighbours of (X,Y) are (X+-1,Y) and
+%                   (X,Y+-1), read by arithmetic (dmapf refuses vertex/1
+%                   and edge/2 beside grid/2, so a grid has no other edge)
 %   graph           otherwise: the neighbours are read from adj/2
 % Externals:
 %   soft            true in the expansion step: collisions with fixed plans
@@ -39,7 +40,7 @@ adj((X,Y),(X-1,Y)) :- node((X,Y)), node((X-1,Y)), grid(_,_).
 adj((X,Y),(X,Y+1)) :- node((X,Y)), node((X,Y+1)), grid(_,_).
 adj((X,Y),(X,Y-1)) :- node((X,Y)), node((X,Y-1)), grid(_,_).
 adj(U,V)     :- edge(U,V), node(U), node(V), U != V.
-lattice      :- grid(_,_), not edge(_,_).
+lattice      :- grid(_,_).
 graph        :- not lattice.
 
 % --- externals ------------------------------------------------------------

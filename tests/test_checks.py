@@ -89,6 +89,11 @@ def test_edge_naming_a_non_vertex(tmp_path: Path) -> None:
     assert_refused(tmp_path, text, "edge(a,c)", "c is not a vertex")
 
 
+@pytest.mark.parametrize("fact", ["edge((0,0),(2,0))", "vertex((5,5))"])
+def test_graph_fact_beside_a_grid(tmp_path: Path, fact: str) -> None:
+    assert_refused(tmp_path, BASE + fact + ".\n", fact, "a graph fact beside grid(3,3)")
+
+
 def test_obstacle_outside_the_grid_is_ignored(tmp_path: Path) -> None:
     accepted(tmp_path, BASE + "obstacle((7,7)).\n")
 
