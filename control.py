@@ -217,7 +217,7 @@ class Steps(Session):
         if not sat:
             return full
         self.parts.activate(slots, nc)
-        r = self.parts.budget(slots.values())
+        r = self.parts.free.budget(slots.values())
         chosen: Optional[List[Agent]] = None
         try:
             for k in range(1, len(conflict) + 1):
@@ -225,7 +225,7 @@ class Steps(Session):
                 if chosen is not None:
                     break
         finally:
-            self.parts.release_round(r)
+            self.parts.free.release_round(r)
         assert chosen is not None  # k = |C| was satisfiable
         keep = [a for a in conflict if a not in chosen]
         assume = self.replanning(slots, chosen, keep)
@@ -243,7 +243,7 @@ class Steps(Session):
         """Replan k agents of C: one call with ``limit(r,k)`` (the solver picks
         which), or, for ``enumerate``, one call per subset as in the paper."""
         if self.opts.strategy != "enumerate":
-            out = self.solve([(self.parts.limit(r, k), True)])
+            out = self.solve([(self.parts.free.limit(r, k), True)])
             self.log.add("size", t, f"  k={k}: {'SAT' if out.sat else 'UNSAT'}", k=k, sat=out.sat)
             if out.sat is None:
                 raise Stopped()

@@ -9,7 +9,8 @@ make a solve call replan exactly the conflict set:
 * ``candidate(P)``: slot P takes part (the paper's conflictSet);
 * ``fixed(J)``: plan version J is kept (the paper's nonConflictSet);
 * ``current(P,J)``: slot P, when not replanned, follows version J;
-* ``limit(R,K)``, ``query(T)``: free externals, decided by assumptions.
+* ``limit(R,K)``, ``query(T)``: free externals, decided by assumptions
+  (:class:`FreeExternals`).
 
 Times inside the Control count from its *epoch* (the time of the rebuild
 that made it): every time written is ``t - epoch`` and every time read is
@@ -75,9 +76,8 @@ class Parts:
         self.hold_chains = chains.Chains()
         self.keeps: Set[Tuple[int, int]] = set()
         self._released_keeps: Set[Tuple[int, int]] = set()
-        self._checks: Set[int] = set()
-        self._budgets: Set[Tuple[int, int]] = set()
-        self.rounds = 0
+        #: step 3a's subset-size and plain MAPF's horizon assumptions
+        self.free = FreeExternals(grounder, epoch)
         #: the current event time: chain entries before it are never joined again
         self.now = epoch
         self._str: Dict[Symbol, str] = {}
@@ -237,7 +237,7 @@ class Parts:
             self.g.release(ext("fixed", j))
             self.hold_chains.gone.add(j)
 
-    # -- links, budgets, horizons ----------------------------------------------
+    # -- links ---------------------------------------------------------------------
     def _keep(self, p: int, j: int) -> Symbol:
         """Link slot ``p`` to plan version ``j`` (ground the link once)."""
         if (p, j) not in self.keeps and (p, j) not in self._released_keeps:
@@ -245,43 +245,6 @@ class Parts:
             self.keeps.add((p, j))
             self.g.declare(ext("current", p, j))
         return ext("current", p, j)
-
-    def budget(self, slots: Iterable[int]) -> int:
-        """A new round of step 3a over ``slots``: its ``member/2`` facts; the round."""
-        self.rounds += 1
-        self.g.ground("\n".join(f"member({self.rounds},{p})." for p in slots), [])
-        return self.rounds
-
-    def release_round(self, r: int) -> None:
-        """Release the subset-size assumptions of round ``r`` (step 3a is over)."""
-        for rr, k in [b for b in self._budgets if b[0] == r]:
-            self.g.release(ext("limit", rr, k))
-            self._budgets.discard((rr, k))
-
-    def release_queries(self) -> None:
-        """Release the horizon assumptions (plain MAPF is over)."""
-        for h in self._checks:
-            self.g.release(ext("query", h))
-        self._checks = set()
-
-    def limit(self, r: int, k: int) -> Symbol:
-        """The assumption ``limit(r,k)``: at most k of round r replanned."""
-        if (r, k) not in self._budgets:
-            self.g.ground("", [("budget", [Number(r), Number(k)])])
-            self._budgets.add((r, k))
-            self.g.declare(ext("limit", r, k))
-            self.g.free(ext("limit", r, k))
-        return ext("limit", r, k)
-
-    def query(self, h: int) -> Symbol:
-        """The assumption ``query(h)`` of ``check(h)`` (grounded once; ``h`` in Control time)."""
-        h -= self.epoch
-        if h not in self._checks:
-            self.g.ground("", [("check", [Number(h)])])
-            self._checks.add(h)
-            self.g.declare(ext("query", h))
-            self.g.free(ext("query", h))
-        return ext("query", h)
 
     # -- one solve call's set-up and its reading ---------------------------------
     def activate(self, slots: Dict[Agent, int], nc: Iterable[Agent], origin: bool = False) -> None:
@@ -377,6 +340,57 @@ class Parts:
         self._release_slots([slot for slot in self.slots if slot.t0 <= t and slot.id not in self.slot_chains.gone])
         self._slot_cache = {k: p for k, p in self._slot_cache.items() if self.slots[p].t0 > t}
         self.origin = {}
+
+
+class FreeExternals:
+    """The externals that assumptions decide, grounded once each: step 3a's
+    ``limit(R,K)`` (at most K of round R's slots replanned, strategy.lp's
+    ``budget(r,k)``) and plain MAPF's ``query(T)`` (every agent at its goal
+    by T, ``check(t)``)."""
+
+    def __init__(self, grounder: Union[Grounder, "ControlProcess"], epoch: int) -> None:
+        self.g = grounder
+        self.epoch = epoch
+        self.rounds = 0
+        self._checks: Set[int] = set()
+        self._budgets: Set[Tuple[int, int]] = set()
+
+    def budget(self, slots: Iterable[int]) -> int:
+        """A new round of step 3a over ``slots``: its ``member/2`` facts; the round."""
+        self.rounds += 1
+        self.g.ground("\n".join(f"member({self.rounds},{p})." for p in slots), [])
+        return self.rounds
+
+    def release_round(self, r: int) -> None:
+        """Release the subset-size assumptions of round ``r`` (step 3a is over)."""
+        for rr, k in [b for b in self._budgets if b[0] == r]:
+            self.g.release(ext("limit", rr, k))
+            self._budgets.discard((rr, k))
+
+    def release_queries(self) -> None:
+        """Release the horizon assumptions (plain MAPF is over)."""
+        for h in self._checks:
+            self.g.release(ext("query", h))
+        self._checks = set()
+
+    def limit(self, r: int, k: int) -> Symbol:
+        """The assumption ``limit(r,k)``: at most k of round r replanned."""
+        if (r, k) not in self._budgets:
+            self.g.ground("", [("budget", [Number(r), Number(k)])])
+            self._budgets.add((r, k))
+            self.g.declare(ext("limit", r, k))
+            self.g.free(ext("limit", r, k))
+        return ext("limit", r, k)
+
+    def query(self, h: int) -> Symbol:
+        """The assumption ``query(h)`` of ``check(h)`` (grounded once; ``h`` in Control time)."""
+        h -= self.epoch
+        if h not in self._checks:
+            self.g.ground("", [("check", [Number(h)])])
+            self._checks.add(h)
+            self.g.declare(ext("query", h))
+            self.g.free(ext("query", h))
+        return ext("query", h)
 
 
 def _occupies(cells: Cells, place: Symbol, t: int) -> bool:

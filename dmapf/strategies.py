@@ -260,7 +260,7 @@ class Strategies(Steps):
             self.parts.activate(slots, [])
             replan = self.replanning(slots, agents)
             top = max(self.state.end[a] for a in agents)
-            fallback = self.solve(replan + [(self.parts.query(top), True)])
+            fallback = self.solve(replan + [(self.parts.free.query(top), True)])
             self.log.add("horizon", 0, f"  any plan within the makespan {top}: {'SAT' if fallback.sat else 'UNSAT'}",
                          sat=fallback.sat)
             if fallback.sat:
@@ -274,12 +274,12 @@ class Strategies(Steps):
             self.keep_plain(agents, slots, fallback, None)
             raise
         self.keep_plain(agents, slots, best, h)
-        self.parts.release_queries()
+        self.parts.free.release_queries()
 
     def smallest_horizon(self, replan: Assumptions, lb: int, top: int) -> Tuple[int, Outcome]:
         """The smallest horizon with a plan, and that plan after the soc phase."""
         for h in range(lb if self.opts.smallest_horizon else top, top + 1):
-            assume = replan + [(self.parts.query(h), True)]
+            assume = replan + [(self.parts.free.query(h), True)]
             first = self.solve(assume)
             self.log.add("horizon", 0, f"  horizon {h}: {'SAT' if first.sat else 'UNSAT'}", sat=first.sat)
             if first.sat:
