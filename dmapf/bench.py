@@ -29,11 +29,14 @@ import tempfile
 import time
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
-from typing import Dict, Iterable, List, Mapping, Optional, Sequence, Tuple
+from typing import TYPE_CHECKING, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple
 
 from dmapf import __version__, extras
 from dmapf.bench_runner import KILL_GRACE, append_csv, dmapf_command, progress, provenance, read_csv, run_checked, \
     select_rows, strategy_available, write_csv
+
+if TYPE_CHECKING:  # matplotlib is imported only to plot
+    from matplotlib.axes import Axes
 
 # -- the sweep ----------------------------------------------------------------
 
@@ -349,15 +352,21 @@ def _md(header: Sequence[str], lines: Sequence[Sequence[str]]) -> List[str]:
 
 
 def format_report(records: Sequence[Mapping[str, str]], rows: Optional[Sequence[Row]] = None) -> str:
-    """The markdown report of a results CSV."""
+    """The markdown report of a results CSV: Table 1, ratios and targets,
+    per strategy, and (with ``--quality-compare``) the cost of soc."""
     by = index(records)
     rws = rows_in(records, rows)
     strategies = [s for s in strategies_in(records) if s != ANY]
-    out: List[str] = []
     if not rws:
         return "(no results)\n"
+    out = (_report_table1(by, rws, strategies) + _report_ratios(by, rws)
+           + _report_per_strategy(by, rws, strategies) + _report_quality(by, rws))
+    return "\n".join(out) + "\n"
 
-    # 1. the paper's columns, ours beside the published ones
+
+def _report_table1(by: Dict, rws: Sequence[Row], strategies: List[str]) -> List[str]:
+    """The paper's Table 1: our columns beside the published ones."""
+    out: List[str] = []
     header = ["instance", "new agents", "makespan"]
     for s in strategies:
         header += [f"{s} time (s)", f"{s} found"]
@@ -393,8 +402,12 @@ def format_report(records: Sequence[Mapping[str, str]], rows: Optional[Sequence[
     for mark in sorted(marks):
         out.append(f"({mark}) {PUBLISHED_NOTES[mark]}.")
     out.append("")
+    return out
 
-    # 2. ratios and speed targets
+
+def _report_ratios(by: Dict, rws: Sequence[Row]) -> List[str]:
+    """The ratios of this run and the speed targets."""
+    out: List[str] = []
     lines = []
     for row in rws:
         con = by.get((row.id, "conflict"))
@@ -408,8 +421,12 @@ def format_report(records: Sequence[Mapping[str, str]], rows: Optional[Sequence[
                "conflict ≤ 0.2 × enumerate where enumerate tried ≥ 10 subsets; conflict RSS ≤ 2 GB on "
                "70x70. \"≤ r\": the other strategy did not finish, so the true ratio is smaller.")
     out.append("")
+    return out
 
-    # 3. per strategy: ground vs solve, quality
+
+def _report_per_strategy(by: Dict, rws: Sequence[Row], strategies: List[str]) -> List[str]:
+    """Per strategy: grounding against solving, and plan quality."""
+    out: List[str] = []
     lines = []
     for row in rws:
         for s in strategies + ([ANY] if any(k == (row.id, ANY) for k in by) else []):
@@ -436,8 +453,12 @@ def format_report(records: Sequence[Mapping[str, str]], rows: Optional[Sequence[
                 "soc_lb", "soc/soc_lb", "wander", "changed", "rerouted", "delayed", "RSS (MB)",
                 "exit", "valid"], lines)
     out.append("")
+    return out
 
-    # 4. --quality-compare
+
+def _report_quality(by: Dict, rws: Sequence[Row]) -> List[str]:
+    """``--quality-compare``: the time cost of ``--quality soc`` against ``any``."""
+    out: List[str] = []
     lines = []
     for row in rws:
         soc, anyq = by.get((row.id, "conflict")), by.get((row.id, ANY))
@@ -454,7 +475,7 @@ def format_report(records: Sequence[Mapping[str, str]], rows: Optional[Sequence[
         out += _md(["instance", "soc time (s)", "any time (s)", "soc − any (s)", "soc / any", "soc (soc)",
                     "soc (any)", "soc_lb", "found (soc)", "found (any)"], lines)
         out.append("")
-    return "\n".join(out) + "\n"
+    return out
 
 
 def record_problems(rec: Mapping[str, str]) -> List[str]:
@@ -510,37 +531,7 @@ def plot(records: Sequence[Mapping[str, str]], path: str, rows: Optional[Sequenc
     width = 0.7
     slots = list(strategies) + ["published"]  # the published figures take the rightmost slot
     offsets = {s: (i - (len(slots) - 1) / 2) * width / len(slots) for i, s in enumerate(slots)}
-    px = offsets["published"]
-    ymax = 1.0
-    for s in strategies:
-        marker, color = MARKERS.get(s, ("x", "gray"))
-        for x, row in enumerate(rws):
-            rec = by.get((row.id, s))
-            t = _f(rec.get("time_s")) if rec else None
-            if t is None:
-                continue
-            ymax = max(ymax, t)
-            solved = rec.get("solved") == "Y"
-            ax.scatter([x + offsets[s]], [max(t, 1e-2)], marker=marker, s=60, zorder=3,
-                       facecolors=color if solved else "white", edgecolors=color, linewidths=1.6)
-    pub_subset = dict(marker="*", color="black", s=150, zorder=4)
-    pub_replan = dict(marker="P", color="dimgray", s=90, zorder=4)
-    for x, row in enumerate(rws):
-        for method, style in (("subset", pub_subset), ("replan-all", pub_replan)):
-            text, span = published(row, method)
-            if span is None:
-                if text not in ("–", ""):
-                    ax.annotate(f"published {method}:\n{text}", (x + px, 1.0), xycoords=("data", "axes fraction"),
-                                xytext=(0, -4), textcoords="offset points", ha="center", va="top",
-                                fontsize=7, color="dimgray")
-                continue
-            lo, hi = span
-            ymax = max(ymax, hi)
-            if lo == hi:
-                ax.scatter([x + px], [lo], **style)
-            else:
-                ax.vlines(x + px, lo, hi, colors=style["color"], linewidth=3, alpha=0.5, zorder=2)
-                ax.scatter([x + px, x + px], [lo, hi], marker="_", color=style["color"], s=120, zorder=4)
+    ymax = max(_plot_ours(ax, by, rws, strategies, offsets), _plot_published(ax, rws, offsets["published"]))
     if limit:
         ax.axhline(limit, color="gray", linestyle=":", linewidth=1)
         ax.text(-0.55, limit, f"time limit {limit:g} s", va="bottom", ha="left", fontsize=8, color="gray")
@@ -568,6 +559,47 @@ def plot(records: Sequence[Mapping[str, str]], path: str, rows: Optional[Sequenc
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
     fig.savefig(path, dpi=130)
     plt.close(fig)
+
+
+def _plot_ours(ax: "Axes", by: Dict, rws: Sequence[Row], strategies: List[str], offsets: Dict[str, float]) -> float:
+    """Our times per row and strategy (hollow: no valid plan); the largest."""
+    ymax = 1.0
+    for s in strategies:
+        marker, color = MARKERS.get(s, ("x", "gray"))
+        for x, row in enumerate(rws):
+            rec = by.get((row.id, s))
+            t = _f(rec.get("time_s")) if rec else None
+            if t is None:
+                continue
+            ymax = max(ymax, t)
+            solved = rec.get("solved") == "Y"
+            ax.scatter([x + offsets[s]], [max(t, 1e-2)], marker=marker, s=60, zorder=3,
+                       facecolors=color if solved else "white", edgecolors=color, linewidths=1.6)
+    return ymax
+
+
+def _plot_published(ax: "Axes", rws: Sequence[Row], px: float) -> float:
+    """The published figures per row (a range for a family); the largest."""
+    ymax = 1.0
+    pub_subset = dict(marker="*", color="black", s=150, zorder=4)
+    pub_replan = dict(marker="P", color="dimgray", s=90, zorder=4)
+    for x, row in enumerate(rws):
+        for method, style in (("subset", pub_subset), ("replan-all", pub_replan)):
+            text, span = published(row, method)
+            if span is None:
+                if text not in ("–", ""):
+                    ax.annotate(f"published {method}:\n{text}", (x + px, 1.0), xycoords=("data", "axes fraction"),
+                                xytext=(0, -4), textcoords="offset points", ha="center", va="top",
+                                fontsize=7, color="dimgray")
+                continue
+            lo, hi = span
+            ymax = max(ymax, hi)
+            if lo == hi:
+                ax.scatter([x + px], [lo], **style)
+            else:
+                ax.vlines(x + px, lo, hi, colors=style["color"], linewidth=3, alpha=0.5, zorder=2)
+                ax.scatter([x + px, x + px], [lo, hi], marker="_", color=style["color"], s=120, zorder=4)
+    return ymax
 
 
 # -- the benchmark-tool run script ---------------------------------------------------------

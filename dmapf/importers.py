@@ -299,42 +299,12 @@ def movingai_instance(map_path: str, scen_path: str, agents: int, new: int = 0, 
                          f" --new {new} needs {need}")
     chosen = rows[offset:need]
     online = any(r.arrival is not None for r in chosen)
-
-    facts: List[str] = []
-    joins: Dict[int, int] = {}
-    bound_abs = bound_rel = 0
-    appear: Dict[Tuple[Tuple[int, int], int], int] = {}
-    warnings: List[str] = []
-    dist_cache: Dict[Tuple[int, int], List[int]] = {}
-    for index, row in enumerate(chosen):
-        agent = index + 1
-        if index < agents:
-            t = row.arrival if row.arrival else 0
-            if t > 0:
-                joins[agent] = t
-        else:
-            t = row.arrival if row.arrival is not None else join_time
-            joins[agent] = t
-        (sx, sy), (gx, gy) = row.start, row.goal
-        if (gx, gy) not in dist_cache:
-            dist_cache[(gx, gy)] = grid.distances(gx, gy)  # symmetric grid: distance to goal
-        d = dist_cache[(gx, gy)][sy * grid.width + sx]
-        if d < 0:
-            raise InputError(f"{scen_path}:{row.line}: goal ({gx},{gy}) is not reachable from start ({sx},{sy})")
-        bound_abs = max(bound_abs, t + d)
-        bound_rel = max(bound_rel, d)
-        other = appear.setdefault((row.start, t), agent)
-        if other != agent:
-            warnings.append(f"agents {other} and {agent} both appear on ({sx},{sy}) at time {t}"
-                            f" ({scen_path}:{row.line})")
-        facts.append(f"start({agent},({sx},{sy})). goal({agent},({gx},{gy})).")
-    default = (bound_rel if online else bound_abs) + slack
+    tasks = _movingai_tasks(grid, scen_path, chosen, agents, join_time)
+    default = (tasks.bound_rel if online else tasks.bound_abs) + slack
     horizon = makespan if makespan is not None else default
-
-    blocked = sum(map(sum, grid.blocked))
     head = [
         "% dmapf instance imported by dmapf-import movingai",
-        f"% map:  {map_path} ({grid.width}x{grid.height}, {blocked} blocked cells)",
+        f"% map:  {map_path} ({grid.width}x{grid.height}, {sum(map(sum, grid.blocked))} blocked cells)",
         f"% scen: {scen_path}, rows {offset + 1}..{need} of {len(rows)}"
         + (" (online: 10th column = arrival time)" if online else ""),
         f"% options: --agents {agents} --new {new} --join-time {join_time} --slack {slack}"
@@ -343,23 +313,67 @@ def movingai_instance(map_path: str, scen_path: str, agents: int, new: int = 0, 
     ]
     if new:
         head.append(f"% joining: agents {agents + 1}..{agents + new}")
+    given = "given" if makespan is not None else "default"
     if online:
         head.append("% use --horizon relative")
-        head.append(f"% makespan: {'given' if makespan is not None else 'default'} {horizon};"
-                    f" default = max BFS distance {bound_rel} + slack {slack}")
+        head.append(f"% makespan: {given} {horizon}; default = max BFS distance {tasks.bound_rel} + slack {slack}")
     else:
-        head.append(f"% makespan: {'given' if makespan is not None else 'default'} {horizon};"
-                    f" default = max(join time + BFS distance) {bound_abs} + slack {slack}")
-    head.extend(f"% warning: {w}" for w in warnings)
-    for w in warnings:
+        head.append(f"% makespan: {given} {horizon};"
+                    f" default = max(join time + BFS distance) {tasks.bound_abs} + slack {slack}")
+    head.extend(f"% warning: {w}" for w in tasks.warnings)
+    for w in tasks.warnings:
         print(f"dmapf-import: warning: {w}", file=sys.stderr)
     out = head + ["#program base.", f"grid({grid.width},{grid.height})."]
     out += _obstacle_lines(grid)
     out.append(_agent_range(1, agents + new))
-    out += facts
-    out += [f"join({a},{t})." for a, t in sorted(joins.items())]
+    out += tasks.facts
+    out += [f"join({a},{t})." for a, t in sorted(tasks.joins.items())]
     out.append(f"makespan({horizon}).")
     return "\n".join(line for line in out if line) + "\n"
+
+
+@dataclass
+class _Tasks:
+    """The chosen scenario rows as facts, with what the header and makespan need."""
+
+    facts: List[str] = field(default_factory=list)
+    joins: Dict[int, int] = field(default_factory=dict)
+    #: the largest join time + BFS distance, and the largest BFS distance
+    bound_abs: int = 0
+    bound_rel: int = 0
+    warnings: List[str] = field(default_factory=list)
+
+
+def _movingai_tasks(grid: GridMap, scen_path: str, chosen: List[ScenRow], agents: int,
+                    join_time: int) -> _Tasks:
+    """start/goal facts and join times of the chosen rows (agents 1, 2, ...):
+    the first ``agents`` are the team, the rest join at ``join_time`` (or their
+    arrival column); an unreachable goal raises :class:`InputError`."""
+    tasks = _Tasks()
+    appear: Dict[Tuple[Tuple[int, int], int], int] = {}
+    dist_cache: Dict[Tuple[int, int], List[int]] = {}
+    for index, row in enumerate(chosen):
+        agent = index + 1
+        if index < agents:
+            t = row.arrival if row.arrival else 0
+        else:
+            t = row.arrival if row.arrival is not None else join_time
+        if t > 0 or index >= agents:
+            tasks.joins[agent] = t
+        (sx, sy), (gx, gy) = row.start, row.goal
+        if (gx, gy) not in dist_cache:
+            dist_cache[(gx, gy)] = grid.distances(gx, gy)  # symmetric grid: distance to goal
+        d = dist_cache[(gx, gy)][sy * grid.width + sx]
+        if d < 0:
+            raise InputError(f"{scen_path}:{row.line}: goal ({gx},{gy}) is not reachable from start ({sx},{sy})")
+        tasks.bound_abs = max(tasks.bound_abs, t + d)
+        tasks.bound_rel = max(tasks.bound_rel, d)
+        other = appear.setdefault((row.start, t), agent)
+        if other != agent:
+            tasks.warnings.append(f"agents {other} and {agent} both appear on ({sx},{sy}) at time {t}"
+                                  f" ({scen_path}:{row.line})")
+        tasks.facts.append(f"start({agent},({sx},{sy})). goal({agent},({gx},{gy})).")
+    return tasks
 
 
 # ---------------------------------------------------------------------------
@@ -563,51 +577,8 @@ def krrsu_instance(instance_dir: str, input_txt: str, grid: str, makespan: int =
         stream_path = os.path.join(instance_dir, input_txt)
     vertices, edges, added = read_krrsu_grid(grid)
     arrivals = read_stream(stream_path)
-    agents_lp = os.path.join(instance_dir, "agents.lp")
-    team_note: str
-    if os.path.exists(agents_lp):
-        team = read_agents_lp(agents_lp)
-        team_note = f"team from {agents_lp}"
-    else:
-        description = find_description(instance_dir)
-        if description is None:
-            raise InputError(f"not convertible: {instance_dir} has no agents.lp and its family"
-                             f" '{Path(instance_dir).resolve().parent.name}' has no .txt description,"
-                             " so the team of the stream is unknown")
-        full = read_description(description)
-        below = min((a.agent for a in arrivals), default=None)
-        team = Team(source=description)
-        for a in sorted(full.start):
-            if below is None or a < below:
-                team.start[a], team.goal[a] = full.start[a], full.goal[a]
-        if not team.start:
-            raise InputError(f"not convertible: {description} lists no agent numbered below {below},"
-                             f" the first agent of {stream_path}")
-        team_note = (f"team from {description}: its agents numbered below {below}"
-                     f" (the first agent of the stream)" if below is not None else
-                     f"team from {description}: all its agents (the stream adds none)")
-
-    vset = set(vertices)
-    for a in sorted(team.start):
-        for what, v in (("init", team.start[a]), ("goal", team.goal[a])):
-            if v not in vset:
-                raise InputError(f"{team.source}: {what}({a},{v}): vertex {v} is not in the grid {grid}")
-    for arr in arrivals:
-        if arr.agent in team.start:
-            raise InputError(f"{stream_path}:{arr.line}: agent {arr.agent} joins but is already in the team ({team.source})")
-        for what, v in (("start", arr.start), ("goal", arr.goal)):
-            if v not in vset:
-                raise InputError(f"{stream_path}:{arr.line}: {what} vertex {v} of agent {arr.agent} is not in the grid {grid}")
-    starts: Dict[Tuple[int, int], int] = {}
-    for a in sorted(team.start):
-        other = starts.setdefault((team.start[a], 0), a)
-        if other != a:
-            raise InputError(f"{team.source}: agents {other} and {a} both start on vertex {team.start[a]}")
-    for arr in arrivals:
-        other = starts.setdefault((arr.start, arr.time), arr.agent)
-        if other != arr.agent:
-            raise InputError(f"{stream_path}:{arr.line}: agents {other} and {arr.agent} both appear"
-                             f" on vertex {arr.start} at time {arr.time}")
+    team, team_note = _krrsu_team(instance_dir, stream_path, arrivals)
+    _check_krrsu_endpoints(team, arrivals, set(vertices), grid, stream_path)
 
     by_source: Dict[int, List[int]] = {}
     for u, v in edges:
@@ -635,6 +606,61 @@ def krrsu_instance(instance_dir: str, input_txt: str, grid: str, makespan: int =
                    f" join({arr.agent},{arr.time}).")
     out.append(f"makespan({makespan}).")
     return "\n".join(out) + "\n"
+
+
+def _krrsu_team(instance_dir: str, stream_path: str, arrivals: List[Arrival]) -> Tuple[Team, str]:
+    """The team of a KRR-SU stream (its ``agents.lp``, else the agents of the
+    family's description numbered below the stream's first agent), and a
+    note for the header."""
+    agents_lp = os.path.join(instance_dir, "agents.lp")
+    if os.path.exists(agents_lp):
+        team = read_agents_lp(agents_lp)
+        team_note = f"team from {agents_lp}"
+    else:
+        description = find_description(instance_dir)
+        if description is None:
+            raise InputError(f"not convertible: {instance_dir} has no agents.lp and its family"
+                             f" '{Path(instance_dir).resolve().parent.name}' has no .txt description,"
+                             " so the team of the stream is unknown")
+        full = read_description(description)
+        below = min((a.agent for a in arrivals), default=None)
+        team = Team(source=description)
+        for a in sorted(full.start):
+            if below is None or a < below:
+                team.start[a], team.goal[a] = full.start[a], full.goal[a]
+        if not team.start:
+            raise InputError(f"not convertible: {description} lists no agent numbered below {below},"
+                             f" the first agent of {stream_path}")
+        team_note = (f"team from {description}: its agents numbered below {below}"
+                     f" (the first agent of the stream)" if below is not None else
+                     f"team from {description}: all its agents (the stream adds none)")
+    return team, team_note
+
+
+def _check_krrsu_endpoints(team: Team, arrivals: List[Arrival], vset: Set[int], grid: str,
+                           stream_path: str) -> None:
+    """Every start and goal a vertex of the grid, no joiner already in the
+    team, and no two agents appearing on one vertex at one time."""
+    for a in sorted(team.start):
+        for what, v in (("init", team.start[a]), ("goal", team.goal[a])):
+            if v not in vset:
+                raise InputError(f"{team.source}: {what}({a},{v}): vertex {v} is not in the grid {grid}")
+    for arr in arrivals:
+        if arr.agent in team.start:
+            raise InputError(f"{stream_path}:{arr.line}: agent {arr.agent} joins but is already in the team ({team.source})")
+        for what, v in (("start", arr.start), ("goal", arr.goal)):
+            if v not in vset:
+                raise InputError(f"{stream_path}:{arr.line}: {what} vertex {v} of agent {arr.agent} is not in the grid {grid}")
+    starts: Dict[Tuple[int, int], int] = {}
+    for a in sorted(team.start):
+        other = starts.setdefault((team.start[a], 0), a)
+        if other != a:
+            raise InputError(f"{team.source}: agents {other} and {a} both start on vertex {team.start[a]}")
+    for arr in arrivals:
+        other = starts.setdefault((arr.start, arr.time), arr.agent)
+        if other != arr.agent:
+            raise InputError(f"{stream_path}:{arr.line}: agents {other} and {arr.agent} both appear"
+                             f" on vertex {arr.start} at time {arr.time}")
 
 
 # ---------------------------------------------------------------------------
