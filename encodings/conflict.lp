@@ -40,6 +40,7 @@
 %   hold_sprev(J,V,Lo,Hi,Q)  the latest slot that may be at V at T
 %   hold_sxprev(J,U,Lo,Hi,Q) the latest slot that may cross {U,V} at T
 %   at/3                     from agent.lp
+%   adj/2, lattice, graph    from input.lp (a grid's edges by arithmetic)
 % Internal:
 %   used(P,V,T)      slot P or a slot before it on the chain is at V at T
 %                    (only where prev/5 links P to an earlier slot)
@@ -78,18 +79,35 @@
 used(p,V,T)      :- prev(p,V,Lo,Hi,_), T = Lo..Hi, at(p,V,T).
 used(p,V,T)      :- prev(p,V,Lo,Hi,Q), T = Lo..Hi, used(Q,V,T).
 used(p,V,T)      :- prev(p,V,Lo,Hi,Q), T = Lo..Hi, at(Q,V,T).
-% the crossing chain, likewise; Q crosses {U,V} in one of two directions
+% the crossing chain, likewise; Q crosses {U,V} in one of two directions.
+% On a grid (lattice) the edges {U,V} with U < V that U = (X,Y) names are
+% those to (X+1,Y) and (X,Y+1), its larger neighbours in clingo's term
+% order: named by arithmetic, as agent.lp's move constraint names them,
+% instead of joined through adj/2 and filtered by U < V (a slot's grounding
+% 25 % faster, the same atoms: README "Where a run's time goes").
 xr(p,U,T)        :- xprev(p,U,Lo,Hi,_), T = Lo..Hi.
 xr(p,U,T)        :- hxprev(p,U,Lo,Hi,_), T = Lo..Hi.
-cross(p,U,V,T)   :- xr(p,U,T), adj(U,V), U < V, at(p,U,T-1), at(p,V,T).
-cross(p,U,V,T)   :- xr(p,U,T), adj(U,V), U < V, at(p,V,T-1), at(p,U,T).
+cross(p,U,V,T)   :- xr(p,U,T), graph, adj(U,V), U < V, at(p,U,T-1), at(p,V,T).
+cross(p,U,V,T)   :- xr(p,U,T), graph, adj(U,V), U < V, at(p,V,T-1), at(p,U,T).
+cross(p,(X,Y),(X+1,Y),T) :- xr(p,(X,Y),T), lattice, at(p,(X,Y),T-1), at(p,(X+1,Y),T).
+cross(p,(X,Y),(X+1,Y),T) :- xr(p,(X,Y),T), lattice, at(p,(X+1,Y),T-1), at(p,(X,Y),T).
+cross(p,(X,Y),(X,Y+1),T) :- xr(p,(X,Y),T), lattice, at(p,(X,Y),T-1), at(p,(X,Y+1),T).
+cross(p,(X,Y),(X,Y+1),T) :- xr(p,(X,Y),T), lattice, at(p,(X,Y+1),T-1), at(p,(X,Y),T).
 crossed(p,U,V,T) :- cross(p,U,V,T).
-crossed(p,U,V,T) :- xprev(p,U,Lo,Hi,Q), T = Lo..Hi, adj(U,V), U < V,
-                    crossed(Q,U,V,T).
-crossed(p,U,V,T) :- xprev(p,U,Lo,Hi,Q), T = Lo..Hi, adj(U,V), U < V,
+% (crossed/4 holds only of edges with U < V: Q's atom names V itself)
+crossed(p,U,V,T) :- xprev(p,U,Lo,Hi,Q), T = Lo..Hi, crossed(Q,U,V,T).
+crossed(p,U,V,T) :- xprev(p,U,Lo,Hi,Q), T = Lo..Hi, graph, adj(U,V), U < V,
                     at(Q,U,T-1), at(Q,V,T).
-crossed(p,U,V,T) :- xprev(p,U,Lo,Hi,Q), T = Lo..Hi, adj(U,V), U < V,
+crossed(p,U,V,T) :- xprev(p,U,Lo,Hi,Q), T = Lo..Hi, graph, adj(U,V), U < V,
                     at(Q,V,T-1), at(Q,U,T).
+crossed(p,(X,Y),(X+1,Y),T) :- xprev(p,(X,Y),Lo,Hi,Q), T = Lo..Hi, lattice,
+                    at(Q,(X,Y),T-1), at(Q,(X+1,Y),T).
+crossed(p,(X,Y),(X+1,Y),T) :- xprev(p,(X,Y),Lo,Hi,Q), T = Lo..Hi, lattice,
+                    at(Q,(X+1,Y),T-1), at(Q,(X,Y),T).
+crossed(p,(X,Y),(X,Y+1),T) :- xprev(p,(X,Y),Lo,Hi,Q), T = Lo..Hi, lattice,
+                    at(Q,(X,Y),T-1), at(Q,(X,Y+1),T).
+crossed(p,(X,Y),(X,Y+1),T) :- xprev(p,(X,Y),Lo,Hi,Q), T = Lo..Hi, lattice,
+                    at(Q,(X,Y+1),T-1), at(Q,(X,Y),T).
 hit(p,V,T)       :- at(p,V,T), hprev(p,V,Lo,Hi,J), T = Lo..Hi, taken(J,V,T).
 hit(p,V,T)       :- at(p,V,T), hprev(p,V,Lo,Hi,J), T = Lo..Hi, hold(J,V,T),
                     fixed(J).
@@ -121,8 +139,7 @@ taken(j,V,T)     :- hold_prev(j,V,Lo,Hi,J), T = Lo..Hi, taken(J,V,T).
 taken(j,V,T)     :- hold_prev(j,V,Lo,Hi,J), T = Lo..Hi, hold(J,V,T), fixed(J).
 taken_x(j,U,V,T) :- hold_xprev(j,U,Lo,Hi,_), T = Lo..Hi, hcross(j,U,V,T),
                     fixed(j).
-taken_x(j,U,V,T) :- hold_xprev(j,U,Lo,Hi,J), T = Lo..Hi, adj(U,V), U < V,
-                    taken_x(J,U,V,T).
+taken_x(j,U,V,T) :- hold_xprev(j,U,Lo,Hi,J), T = Lo..Hi, taken_x(J,U,V,T).
 taken_x(j,U,V,T) :- hold_xprev(j,U,Lo,Hi,J), T = Lo..Hi, hcross(J,U,V,T),
                     fixed(J).
 % the slot chains, read as in slot(p): Q's chain atom, or Q alone
