@@ -3,8 +3,10 @@ moment of a long run of each strategy ends it with exit 1 and a valid
 ``status(interrupted)`` result.
 
 The bound on the time to stop is behaviour, not speed: the uninterrupted
-runs take far longer than the bound (every strategy runs over 12 s on
-``instances/crowded16.lp``).  The moments are drawn from a seeded generator,
+runs take far longer than the moment of the signal (on
+``instances/crowded20.lp`` conflict and enumerate 7 s, retime 16 s,
+min-change and replan-all over 30 s; the 16x16 instance before it had
+become too easy, retime ending at 2.1 s of a 2.5 s range).  The moments are drawn from a seeded generator,
 so a failure can be replayed.
 """
 from __future__ import annotations
@@ -24,7 +26,7 @@ from dmapf.validate import validate
 
 ROOT = Path(__file__).resolve().parents[1]
 DMAPF = str(ROOT / ".venv" / "bin" / "dmapf")
-CROWDED = ROOT / "instances" / "crowded16.lp"
+CROWDED = ROOT / "instances" / "crowded20.lp"
 #: seconds from the signal to the exit: generous (the README promises 2 s)
 BOUND = 20.0
 
