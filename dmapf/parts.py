@@ -114,7 +114,7 @@ class Parts:
         key = (agent, t0, state.end[agent], state.goal.get(agent), bound, len(state.blocked_at(t0)),
                state.held.get(agent))
         cached = self._slot_cache.get(key)
-        if cached is not None and self._fits(self.slots[cached], agent, t0):
+        if cached is not None and _fits(self.slots[cached], state, agent, t0):
             return cached
         held = state.held.get(agent, t0)
         cells = state.window(agent, max(t0, held), bound)
@@ -161,14 +161,6 @@ class Parts:
             self.keeps.discard((p, j))
             self._released_keeps.add((p, j))
 
-    def _fits(self, slot: Slot, agent: Agent, t0: int) -> bool:
-        """Whether the agent's current plan (and its plan in ``State.also``) lies
-        inside a cached slot's window."""
-        te = self.state.end[agent]
-        plans = (self.state.plan.get(agent, {}), self.state.also.get(agent, {}))
-        return all(v in slot.cells and slot.cells[v][0] <= t <= slot.cells[v][1]
-                   for plan in plans for t, v in plan.items() if t0 <= t <= te)
-
     def _slot_facts(self, p: int, agent: Agent, t0: int, cells: Window) -> str:
         """The facts of slot ``p`` (agent.lp's input) with its chain links, in Control time."""
         s, e, goal = self.s, self.epoch, self.state.goal.get(agent)
@@ -193,8 +185,9 @@ class Parts:
         return "\n".join(lines)
 
     # -- plan versions -----------------------------------------------------------
-    def _new_hold(self, agent: Agent, cells: Cells) -> int:
-        """Ground a plan version of ``agent`` with the given cells."""
+    def _hold_facts(self, agent: Agent, cells: Cells) -> Tuple[int, str]:
+        """A new plan version of ``agent`` with the given cells: its id and its
+        facts with their chain links (grounded by the caller)."""
         j = len(self.holds)
         self.holds.append((agent, cells))
         s, e = self.s, self.epoch
@@ -204,9 +197,26 @@ class Parts:
             for v, lo, hi in stays(cells):
                 chains.links(lines, j, s(v), lo - e, hi - e, first, last, self.hold_chains, self.slot_chains,
                              chains.HOLD_LINKS, min(first, self.now - e))
-        self.g.ground("\n".join(lines), [("hold", [Number(j)])])
+        return j, "\n".join(lines)
+
+    def _new_hold(self, agent: Agent, cells: Cells) -> int:
+        """Ground a plan version of ``agent`` with the given cells."""
+        j, facts = self._hold_facts(agent, cells)
+        self.g.ground(facts, [("hold", [Number(j)])])
         self.g.declare(ext("fixed", j))
         return j
+
+    def restore(self, plans: Dict[Agent, Cells]) -> None:
+        """The plans of a rebuilt Control, each a new fixed plan version, all
+        grounded in one call (a call per version cost about twice as much)."""
+        made = [(agent, *self._hold_facts(agent, cells)) for agent, cells in plans.items() if cells]
+        if not made:
+            return
+        self.g.ground("\n".join(facts for _, _, facts in made), [("hold", [Number(j)]) for _, j, _ in made])
+        for agent, j, _ in made:
+            self.g.declare(ext("fixed", j))
+            self.version[agent] = j
+            self.g.set(ext("fixed", j), True)
 
     def commit(self, agent: Agent, t0: int, cells: Cells, fixed: bool = True) -> None:
         """Make ``cells`` (times >= t0) the agent's plan, as a new version.
@@ -391,6 +401,15 @@ class FreeExternals:
             self.g.declare(ext("query", h))
             self.g.free(ext("query", h))
         return ext("query", h)
+
+
+def _fits(slot: Slot, state: State, agent: Agent, t0: int) -> bool:
+    """Whether the agent's current plan (and its plan in ``State.also``) lies
+    inside a cached slot's window."""
+    te = state.end[agent]
+    plans = (state.plan.get(agent, {}), state.also.get(agent, {}))
+    return all(v in slot.cells and slot.cells[v][0] <= t <= slot.cells[v][1]
+               for plan in plans for t, v in plan.items() if t0 <= t <= te)
 
 
 def _occupies(cells: Cells, place: Symbol, t: int) -> bool:

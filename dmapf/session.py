@@ -136,10 +136,8 @@ class Session:
         del g
         self.parts = self.fresh_parts(t, rebuilt=True)  # the old Control is freed here
         release_memory()
-        for a in sorted(self.state.plan):
-            future = {tt: v for tt, v in self.state.plan[a].items() if tt >= t}
-            if future:
-                self.parts.commit(a, t, future)
+        self.parts.restore({a: {tt: v for tt, v in self.state.plan[a].items() if tt >= t}
+                            for a in sorted(self.state.plan)})
         self.record.metrics["rebuilds"] += 1
         self.log.add("rebuild", t, f"t={t}: rebuilt the Control from the frozen state "
                                    f"({len(self.parts.holds)} plans)")
