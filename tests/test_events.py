@@ -360,6 +360,25 @@ def test_rebuilding_before_every_batch_and_event_changes_no_plan(seed: int, monk
     assert rebuilt.status == plain.status
 
 
+def test_a_rebuild_grounds_its_plan_versions_in_one_call(monkeypatch: pytest.MonkeyPatch) -> None:
+    """``Parts.restore``: the plan versions of a rebuilt Control come in one
+    ground call (one call each cost about twice as much), and the plans stay valid."""
+    from dmapf import grounding
+    sizes: List[int] = []
+    ground = grounding.Grounder.ground
+
+    def counting(self, facts, parts, check=True):  # type: ignore[no-untyped-def]
+        sizes.append(sum(1 for name, _ in parts if name == "hold"))
+        return ground(self, facts, parts, check)
+    monkeypatch.setattr(grounding.Grounder, "ground", counting)
+    monkeypatch.setattr(session, "REBUILD_DEAD_WEIGHT", -1)
+    monkeypatch.setattr(session, "REBUILD_DEAD", -10 ** 6)
+    res, _ = solve_and_validate(grid_text(5, 5, {1: ((0, 0), (4, 0)), 2: ((0, 2), (4, 2)), 3: ((0, 4), (4, 4))}, 12),
+                                batch=1, control_process="no")
+    assert res.metrics["rebuilds"] >= 2
+    assert max(sizes) >= 2  # a rebuild's versions, together
+
+
 def test_expansion_on_a_graph_with_integer_vertices() -> None:
     """Step 3c reads collision places from the model; on a graph instance they
     are integers (the KRR-SU instances crashed here, exit 65 instead of a plan)."""
