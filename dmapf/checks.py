@@ -181,16 +181,16 @@ def _graph_problems(inst: Instance) -> List[str]:
     """Grid sizes must be positive; a grid has no vertex/1 or edge/2 facts;
     edges must connect vertices."""
     problems = []
-    if inst.grid is not None and min(inst.grid) <= 0:
-        fact = Function("grid", [Number(inst.grid[0]), Number(inst.grid[1])])
-        problems.append(_problem(inst, fact, "the grid sizes must be positive"))
-    if inst.grid is not None and inst.graph_fact is not None:
-        # the encodings would move on the grid's four neighbours alone, while
-        # windows and bounds followed the extra edges: one or the other
+    if inst.grid is not None:
         grid = Function("grid", [Number(inst.grid[0]), Number(inst.grid[1])])
-        problems.append(_problem(inst, inst.graph_fact, f"a graph fact beside {grid}: a grid takes its vertices "
-                                                        "and edges from grid/2 and obstacle/1; give either a grid "
-                                                        "or vertex/1 and edge/2"))
+        if min(inst.grid) <= 0:
+            problems.append(_problem(inst, grid, "the grid sizes must be positive"))
+        if inst.graph_fact is not None:
+            # the encodings would move on the grid's four neighbours alone, while
+            # windows and bounds followed the extra edges: one or the other
+            problems.append(_problem(inst, inst.graph_fact, f"a graph fact beside {grid}: a grid takes its "
+                                                            "vertices and edges from grid/2 and obstacle/1; give "
+                                                            "either a grid or vertex/1 and edge/2"))
     for fact in inst.origin:
         if fact.match("edge", 2):
             for end in fact.arguments:

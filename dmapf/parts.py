@@ -393,7 +393,8 @@ class FreeExternals:
         return ext("limit", r, k)
 
     def query(self, h: int) -> Symbol:
-        """The assumption ``query(h)`` of ``check(h)`` (grounded once; ``h`` in Control time)."""
+        """The assumption ``query(h)`` of ``check(h)``, grounded once (``h`` a run time; the part
+        is grounded at ``h - epoch``, in Control time)."""
         h -= self.epoch
         if h not in self._checks:
             self.g.ground("", [("check", [Number(h)])])
