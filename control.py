@@ -155,15 +155,18 @@ class Steps(Session):
         if not moved:
             return
         agents = list(initial) + moved
-        # every slot of the opening bound (a window always holds its agent's
-        # current plan): mostly those of step 1 and 3c again, where the event's
-        # bound would ground them anew (measured: 20 joiners into 100 on
-        # random-32-32-10, the settle step took 6.0 s with them, 0.9 s without)
-        wide, self.bound, wider, self.wider = self.bound, self.opening_bound(), self.wider, {}
+        # the slots of step 1 and 3c again (a window always holds its agent's
+        # current plan): the event's bound goes back to the opening bound, where
+        # its wider slots would be grounded anew (measured: 20 joiners into 100
+        # on random-32-32-10, the settle step took 6.0 s with them, 0.9 s
+        # without); an agent whose own window grew keeps its slot, which holds
+        # the plan it got there (at the opening bound it was grounded anew:
+        # warehouse 200 + 20, the settle step 6.2 s against 3.1 s, side by side)
+        wide, self.bound = self.bound, self.opening_bound()
         try:
             slots = self.slots_for(agents, t)
         finally:
-            self.bound, self.wider = wide, wider
+            self.bound = wide
         self.parts.activate(slots, [a for a in self.state.present(t) if a not in agents], origin=True)
         # only the changes count here: who gets back is decided first, and the
         # sum of costs only where someone does (a soc level in this core-guided
