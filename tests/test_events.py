@@ -595,6 +595,34 @@ def test_settle_gives_plans_back_then_minimises_the_sum_of_costs() -> None:
     assert after.kind == "soc" and after.time == 3 and "optimal" in after.text
 
 
+def test_the_settle_step_keeps_the_wider_slot_of_an_agent_whose_window_grew(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """Agent 1 (an executed plan) parks at the mouth of a one-cell corridor
+    with one side pocket; agent 2 joins behind it and must pass: agent 1
+    steps into the pocket, and both windows grow to slack 16.  The settle
+    step reuses those slots (they hold the new plans): it grounds none anew
+    at the opening bound."""
+    from dmapf import control
+    from dmapf.report import EventLog
+    from dmapf.state import Bound
+    text = (POCKET.replace("goal(1,(10,0))", "goal(1,(9,0))")
+            + " ".join(f"path(1,{t},({t},0))." for t in range(10))
+            + " ".join(f"path(3,{t},({min(t, 6)},3))." for t in range(7)) + "\n")
+    grounded = []
+    real = control.Steps.settle
+
+    def settle(self, t, initial):  # type: ignore[no-untyped-def]
+        before = len(self.parts.slots)
+        real(self, t, initial)
+        grounded.append((len(self.parts.slots) - before, dict(self.wider)))
+
+    monkeypatch.setattr(control.Steps, "settle", settle)
+    log = EventLog()
+    solve_and_validate(text, log=log)
+    assert [s.conflict for s in log.of_kind("settle")] == [(Number(1),)]
+    assert grounded == [(0, {Number(1): Bound(16, 4), Number(2): Bound(16, 4)})]
+
+
 def test_the_initial_team_has_no_settle_step_and_an_event_has() -> None:
     """Nothing has executed while the team is built batch by batch, so its
     batches skip settle; an event on existing plans with changed agents settles."""
