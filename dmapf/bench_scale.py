@@ -11,8 +11,11 @@ from ``event_result/4``, ``soc``/``soc_lb`` from ``metric/2``, exit code,
 status and provenance (dmapf version, git commit, limit, date).  Where
 ``$LACAM3`` names an executable, the plain rows also run LaCAM3 on the same
 map and first N scenario rows (``$LACAM3 -m MAP -i SCEN -N N -t LIMIT -o
-OUT -l -v 0 --no-star``) and report its SOC, its own ``comp_time`` and the
-ratio dmapf time / LaCAM3 time.
+OUT -l -v 0 --no-star``) and report its SOC, its wall time and its own
+``comp_time``, and the ratios dmapf wall time / LaCAM3 wall time (``ratio``:
+like for like, both processes from start to exit) and dmapf wall time /
+LaCAM3 ``comp_time`` (``ratio_comp``: LaCAM3's own timer leaves out its start
+and map loading, which dmapf's wall time includes).
 
 The CSV is resumable: rows already in it are skipped unless ``--force``.
 The PNG has two panels: time per event against event index for the stream
@@ -58,7 +61,7 @@ COLUMNS = ["row", "agents", "joining", "time_s", "peak_rss_mb", "events", "event
            "lacam3_time_s", "lacam3_soc", "ratio",
            # beyond the brief's columns
            "kind", "solver_s", "unplaced", "violations", "entry_wait", "lacam3_soc_lb", "lacam3_rss_mb",
-           "lacam3_status",
+           "lacam3_status", "lacam3_comp_s", "ratio_comp",
            # provenance
            "dmapf_version", "git_commit", "limit_s", "memory_limit_mb", "date", "malloc"]
 
@@ -298,14 +301,15 @@ def parse_lacam3(path: str) -> Dict[str, str]:
 
 
 def run_lacam3(exe: str, row: ScaleRow, data: str, limit: float, workdir: str) -> Dict[str, str]:
-    """Run LaCAM3 on a plain row; its columns (time = its own ``comp_time``)."""
+    """Run LaCAM3 on a plain row; its columns (time: the process's wall time,
+    as dmapf's; comp: its own ``comp_time``)."""
     base = os.path.join(workdir, f"{row.id}.lacam3")
     output = base + ".txt"
     if os.path.exists(output):
         os.unlink(output)
     outcome = run_child(lacam3_command(exe, row, data, limit, output), limit + KILL_GRACE,
                         base + ".stdout", base + ".stderr")
-    rec = {"lacam3_rss_mb": f"{outcome.rss_kb / 1024:.1f}"}
+    rec = {"lacam3_rss_mb": f"{outcome.rss_kb / 1024:.1f}", "lacam3_time_s": f"{outcome.wall_s:.3f}"}
     if not os.path.exists(output):
         rec["lacam3_status"] = "killed" if outcome.killed else f"failed (exit {outcome.exit_code})"
         return rec
@@ -314,17 +318,22 @@ def run_lacam3(exe: str, row: ScaleRow, data: str, limit: float, workdir: str) -
     rec["lacam3_soc"] = info.get("soc", "")
     rec["lacam3_soc_lb"] = info.get("soc_lb", "")
     if info.get("comp_time", "").isdigit():
-        rec["lacam3_time_s"] = f"{int(info['comp_time']) / 1000:.3f}"
+        rec["lacam3_comp_s"] = f"{int(info['comp_time']) / 1000:.3f}"
     return rec
 
 
 def add_ratio(rec: Dict[str, str]) -> None:
-    """``ratio`` = dmapf time / LaCAM3 time (LaCAM3's time taken as at least 1 ms)."""
-    try:
-        ours, theirs = float(rec["time_s"]), float(rec["lacam3_time_s"])
-    except (KeyError, ValueError):
+    """``ratio`` = dmapf wall time / LaCAM3 wall time, ``ratio_comp`` = dmapf
+    wall time / LaCAM3's ``comp_time`` (LaCAM3's time taken as at least 1 ms),
+    where LaCAM3 solved the row."""
+    if rec.get("lacam3_status") != "solved":
         return
-    rec["ratio"] = f"{ours / max(theirs, 0.001):.1f}"
+    for key, theirs_key in (("ratio", "lacam3_time_s"), ("ratio_comp", "lacam3_comp_s")):
+        try:
+            ours, theirs = float(rec["time_s"]), float(rec[theirs_key])
+        except (KeyError, ValueError):
+            continue
+        rec[key] = f"{ours / max(theirs, 0.001):.1f}"
 
 
 # -- the sweep -----------------------------------------------------------------------
@@ -389,7 +398,8 @@ def sweep(rows: Sequence[ScaleRow], ns: argparse.Namespace) -> List[str]:
             failed.append(row.id)
             continue
         append_csv(ns.out, rec, COLUMNS)
-        extra = f", LaCAM3 {rec['lacam3_time_s']} s (ratio {rec['ratio']})" if rec.get("lacam3_status") else ""
+        extra = (f", LaCAM3 {rec['lacam3_time_s']} s, its own {rec['lacam3_comp_s'] or '-'} s (ratio "
+                 f"{rec['ratio'] or '-'}, {rec['ratio_comp'] or '-'} to its own)") if rec.get("lacam3_status") else ""
         _log(f"[{i}/{len(todo)}] {row.id}: {rec['status']}, valid {rec['valid']}, {rec['time_s']} s, "
              f"{rec['peak_rss_mb']} MB, exit {rec['exit']}, events {rec['events'] or '-'} "
              f"(median {rec['event_median_ms'] or '-'} ms){extra}")
@@ -402,7 +412,7 @@ def sweep(rows: Sequence[ScaleRow], ns: argparse.Namespace) -> List[str]:
 
 REPORT_COLUMNS = ["row", "agents", "joining", "time_s", "peak_rss_mb", "events", "event_median_ms", "event_max_ms",
                   "changed_median", "changed_max", "soc", "soc_lb", "soc_ratio", "status", "exit", "valid",
-                  "lacam3_time_s", "lacam3_soc", "ratio", "unplaced", "entry_wait", "git_commit"]
+                  "lacam3_time_s", "lacam3_soc", "ratio", "ratio_comp", "unplaced", "entry_wait", "git_commit"]
 
 
 def format_table(records: Sequence[Mapping[str, str]], rows: Optional[Sequence[ScaleRow]] = None) -> str:

@@ -79,8 +79,11 @@ def test_tiny_rows_are_valid_and_resume_skips_them(tmp_path: Path) -> None:
         _, problems = validate_files(str(instance), str(result), on_goal=row.on_goal, horizon=row.horizon)
         assert problems == []
     plain, stream = recs["tiny-random-32-32-10-5"], recs["tiny-online-random-32-32-20-5"]
-    assert (plain["lacam3_soc"], plain["lacam3_time_s"], plain["lacam3_status"]) == ("100", "0.007", "solved")
-    assert plain["ratio"] and stream["lacam3_soc"] == "" and stream["joining"] == "5"
+    assert (plain["lacam3_soc"], plain["lacam3_comp_s"], plain["lacam3_status"]) == ("100", "0.007", "solved")
+    wall = float(plain["lacam3_time_s"])  # the fake's process: a Python start, far above its 7 ms
+    assert wall > 0.007 and float(plain["ratio"]) == pytest.approx(float(plain["time_s"]) / wall, rel=0.01)
+    assert float(plain["ratio_comp"]) == pytest.approx(float(plain["time_s"]) / 0.007, rel=0.01)
+    assert stream["lacam3_soc"] == stream["ratio"] == "" and stream["joining"] == "5"
     assert plain["entry_wait"] == "0" and stream["entry_wait"].isdigit()
     argv = (tmp_path / "scale-runs" / "tiny-random-32-32-10-5.lacam3.txt.argv").read_text().split()
     assert argv[argv.index("-N") + 1] == "5" and "--no-star" in argv
