@@ -78,11 +78,10 @@ class Row:
         return self.id.rsplit("-s", 1)[0]
 
 
-
-
 def _log(message: str) -> None:
     """A progress line on stderr."""
     progress("dmapf-bench-crowded", message)
+
 
 def all_rows() -> List[Row]:
     """Every row, in table order."""
